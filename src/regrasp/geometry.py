@@ -1,0 +1,127 @@
+"""Rigid transforms as 4x4 homogeneous matrices, and the pose conventions of FORMATS.md.
+
+A pose in a file is ``{"xyz": [...], "rpy": [...]}`` (URDF fixed-axis X, then Y, then Z,
+so ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``) or ``{"xyz": [...], "quat": [x, y, z, w]}``.
+In code every pose is a float64 4x4 matrix: numpy composes them with ``@`` and nothing
+has to remember which rotation convention a tuple is in.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+Transform = np.ndarray  # (4, 4) float64, homogeneous
+
+
+def rpy_to_matrix(rpy: Sequence[float]) -> np.ndarray:
+    """Rotation matrix of URDF roll-pitch-yaw (fixed axes X, Y, Z)."""
+    r, p, y = (float(v) for v in rpy)
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def matrix_to_rpy(rot: np.ndarray) -> np.ndarray:
+    """URDF roll-pitch-yaw of a rotation matrix; at pitch = ±π/2 roll is set to 0."""
+    rot = np.asarray(rot, dtype=float)
+    sp = -rot[2, 0]
+    if abs(sp) >= 1.0 - 1e-12:
+        pitch = math.copysign(math.pi / 2, sp)
+        yaw = math.atan2(-rot[0, 1], rot[1, 1])
+        return np.array([0.0, pitch, yaw])
+    pitch = math.asin(max(-1.0, min(1.0, sp)))
+    roll = math.atan2(rot[2, 1], rot[2, 2])
+    yaw = math.atan2(rot[1, 0], rot[0, 0])
+    return np.array([roll, pitch, yaw])
+
+
+def quat_to_matrix(quat: Sequence[float]) -> np.ndarray:
+    """Rotation matrix of a quaternion ``[x, y, z, w]`` (normalised first)."""
+    x, y, z, w = (float(v) for v in quat)
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if n == 0.0:
+        raise ValueError("quaternion has zero norm")
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def matrix_to_quat(rot: np.ndarray) -> np.ndarray:
+    """Quaternion ``[x, y, z, w]`` with ``w >= 0`` of a rotation matrix."""
+    m = np.asarray(rot, dtype=float)
+    tr = m[0, 0] + m[1, 1] + m[2, 2]
+    if tr > 0:
+        s = math.sqrt(tr + 1.0) * 2
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
+        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
+    elif m[1, 1] > m[2, 2]:
+        s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
+        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
+    else:
+        s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
+        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
+    q = np.array(q)
+    q /= np.linalg.norm(q)
+    return -q if q[3] < 0 else q
+
+
+def make_transform(xyz: Sequence[float] = (0.0, 0.0, 0.0), rot: np.ndarray | None = None) -> Transform:
+    """Homogeneous transform from a translation and an optional 3x3 rotation."""
+    t = np.eye(4)
+    if rot is not None:
+        t[:3, :3] = rot
+    t[:3, 3] = np.asarray(xyz, dtype=float)
+    return t
+
+
+def pose_from_xyz_rpy(xyz: Sequence[float], rpy: Sequence[float]) -> Transform:
+    return make_transform(xyz, rpy_to_matrix(rpy))
+
+
+def pose_from_xyz_quat(xyz: Sequence[float], quat: Sequence[float]) -> Transform:
+    return make_transform(xyz, quat_to_matrix(quat))
+
+
+def pose_to_dict(t: Transform) -> dict[str, list[float]]:
+    """The file form ``{"xyz", "rpy"}`` of a transform (rpy per URDF)."""
+    return {"xyz": [float(v) for v in t[:3, 3]], "rpy": [float(v) for v in matrix_to_rpy(t[:3, :3])]}
+
+
+def invert(t: Transform) -> Transform:
+    """Inverse of a rigid transform, without a general matrix inverse."""
+    out = np.eye(4)
+    rt = t[:3, :3].T
+    out[:3, :3] = rt
+    out[:3, 3] = -rt @ t[:3, 3]
+    return out
+
+
+def rotation_angle(rot: np.ndarray) -> float:
+    """Angle (rad) of a rotation matrix, robust near 0 and π."""
+    c = (np.trace(rot) - 1.0) / 2.0
+    return float(math.acos(max(-1.0, min(1.0, c))))
+
+
+def yaw_of(t: Transform) -> float:
+    """Heading (rad) of a transform's x axis projected on the world xy plane."""
+    return float(math.atan2(t[1, 0], t[0, 0]))
+
+
+def wrap_angle(a: float) -> float:
+    """Angle wrapped to [-π, π)."""
+    return float((a + math.pi) % (2 * math.pi) - math.pi)
