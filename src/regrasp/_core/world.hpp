@@ -1,0 +1,439 @@
+// Kinematic chain and collision world: the compiled hot path of regrasp.
+//
+// The chain mirrors a Pinocchio model joint by joint (placement, then the joint's own
+// motion), so its body poses equal Pinocchio's oMi. The world holds Coal geometries for
+// the robot, the static environment and the manipulated object, and answers "is this
+// configuration valid" with an AABB prefilter before Coal's exact narrow phase.
+#pragma once
+
+#include <coal/BVH/BVH_model.h>
+#include <coal/collision.h>
+#include <coal/shape/geometric_shapes.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace regrasp {
+
+using Vec3 = Eigen::Vector3d;
+using Mat3 = Eigen::Matrix3d;
+
+struct Tf {
+  Mat3 R = Mat3::Identity();
+  Vec3 p = Vec3::Zero();
+  Tf operator*(const Tf& o) const { return Tf{R * o.R, R * o.p + p}; }
+  Tf inverse() const { return Tf{R.transpose(), -(R.transpose() * p)}; }
+};
+
+inline Tf tf_from_rowmajor(const double* m) {  // a 4x4 row-major homogeneous matrix
+  Tf t;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) t.R(r, c) = m[4 * r + c];
+    t.p(r) = m[4 * r + 3];
+  }
+  return t;
+}
+
+inline void tf_to_rowmajor(const Tf& t, double* m) {
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) m[4 * r + c] = t.R(r, c);
+    m[4 * r + 3] = t.p(r);
+  }
+  m[12] = m[13] = m[14] = 0.0;
+  m[15] = 1.0;
+}
+
+enum JointType : int { REVOLUTE = 0, PRISMATIC = 1 };
+
+struct Joint {
+  int parent = 0;
+  Tf placement;
+  int type = REVOLUTE;
+  Vec3 axis = Vec3::UnitZ();
+  int qidx = -1;  // index in the planning vector, or -1
+  int gidx = -1;  // 0 for a finger joint driven by the gripper value, or -1
+  double travel = 0.0;  // largest |value| a gripper joint takes (for reach bounds)
+};
+
+class Chain {
+ public:
+  std::vector<Joint> joints;  // joints[0] is the universe (identity)
+  int nq = 0;
+
+  void forward(const double* q, double g, std::vector<Tf>& out) const {
+    out.resize(joints.size());
+    out[0] = Tf();
+    for (size_t j = 1; j < joints.size(); ++j) {
+      const Joint& jt = joints[j];
+      double v = jt.qidx >= 0 ? q[jt.qidx] : (jt.gidx >= 0 ? g : 0.0);
+      Tf motion;
+      if (jt.type == REVOLUTE) {
+        motion.R = Eigen::AngleAxisd(v, jt.axis).toRotationMatrix();
+      } else {
+        motion.p = jt.axis * v;
+      }
+      out[j] = out[jt.parent] * jt.placement * motion;
+    }
+  }
+
+  // 6 x nq world-aligned Jacobian of a point rigidly attached to `body` (at world
+  // position `point`): rows 0-2 linear velocity of the point, rows 3-5 angular velocity.
+  void point_jacobian(const std::vector<Tf>& bodies, int body, const Vec3& point,
+                      double* J /* 6*nq row-major */) const {
+    std::fill(J, J + 6 * nq, 0.0);
+    int j = body;
+    while (j > 0) {
+      const Joint& jt = joints[j];
+      if (jt.qidx >= 0) {
+        // The joint axis in the world is the child frame's axis: oMi = parent*placement*motion,
+        // and motion leaves its own axis fixed.
+        Vec3 a = bodies[j].R * jt.axis;
+        if (jt.type == REVOLUTE) {
+          Vec3 lin = a.cross(point - bodies[j].p);
+          for (int r = 0; r < 3; ++r) {
+            J[r * nq + jt.qidx] += lin(r);
+            J[(r + 3) * nq + jt.qidx] += a(r);
+          }
+        } else {
+          for (int r = 0; r < 3; ++r) J[r * nq + jt.qidx] += a(r);
+        }
+      }
+      j = jt.parent;
+    }
+  }
+
+  bool is_ancestor(int anc, int body) const {
+    while (body > 0) {
+      if (body == anc) return true;
+      body = joints[body].parent;
+    }
+    return anc == 0;
+  }
+};
+
+struct Geom {
+  int body = 0;  // robot: chain body; env: unused; object: unused
+  Tf local;      // robot: in the body; env: in the world; object: in the object frame
+  std::shared_ptr<coal::CollisionGeometry> shape;
+  Vec3 c_local = Vec3::Zero();  // AABB centre and half extents in the geometry's frame
+  Vec3 h_local = Vec3::Zero();
+  double radius = 0.0;          // bounding-sphere radius about the geometry frame's origin
+};
+
+struct Aabb {
+  Vec3 lo, hi;
+  bool overlaps(const Aabb& o) const {
+    return (lo.array() <= o.hi.array()).all() && (o.lo.array() <= hi.array()).all();
+  }
+};
+
+inline Aabb world_aabb(const Geom& g, const Tf& T) {
+  Vec3 c = T.R * g.c_local + T.p;
+  Vec3 h = T.R.cwiseAbs() * g.h_local;
+  const double pad = 1e-9;
+  return Aabb{c - h - Vec3::Constant(pad), c + h + Vec3::Constant(pad)};
+}
+
+inline void finish_geom(Geom& g) {
+  g.shape->computeLocalAABB();
+  const coal::AABB& box = g.shape->aabb_local;
+  g.c_local = (box.min_ + box.max_) * 0.5;
+  g.h_local = (box.max_ - box.min_) * 0.5;
+  // bounding radius about the frame origin: farthest AABB corner
+  Vec3 far = g.c_local.cwiseAbs() + g.h_local;
+  g.radius = far.norm();
+}
+
+inline std::shared_ptr<coal::CollisionGeometry> make_primitive(int kind, const double* params) {
+  switch (kind) {
+    case 0: return std::make_shared<coal::Box>(params[0], params[1], params[2]);
+    case 1: return std::make_shared<coal::Cylinder>(params[0], params[1]);  // radius, length
+    case 2: return std::make_shared<coal::Sphere>(params[0]);
+    default: throw std::invalid_argument("unknown primitive kind " + std::to_string(kind));
+  }
+}
+
+inline std::shared_ptr<coal::CollisionGeometry> make_mesh(const double* vertices, int nv,
+                                                          const int32_t* triangles, int nt) {
+  auto mesh = std::make_shared<coal::BVHModel<coal::OBBRSS>>();
+  std::vector<coal::Vec3s> pts(nv);
+  for (int i = 0; i < nv; ++i) pts[i] = coal::Vec3s(vertices[3 * i], vertices[3 * i + 1], vertices[3 * i + 2]);
+  std::vector<coal::Triangle> tris(nt);
+  for (int i = 0; i < nt; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      if (triangles[3 * i + k] < 0 || triangles[3 * i + k] >= nv)
+        throw std::out_of_range("triangle index out of range");
+    }
+    tris[i] = coal::Triangle(triangles[3 * i], triangles[3 * i + 1], triangles[3 * i + 2]);
+  }
+  mesh->beginModel(nt, nv);
+  mesh->addSubModel(pts, tris);
+  mesh->endModel();
+  return mesh;
+}
+
+// Why a configuration was rejected: kind 0 self (a, b robot geoms), 1 robot-env (a robot,
+// b env), 2 robot-object (a robot, b object part), 3 object-env (a part, b env).
+struct Contact {
+  int kind, a, b;
+};
+
+enum ObjectMode : int { OBJECT_NONE = 0, OBJECT_STATIC = 1, OBJECT_ATTACHED = 2 };
+
+class World {
+ public:
+  Chain chain;
+  std::vector<Geom> robot, env, object;
+  std::vector<std::pair<int, int>> self_pairs;
+  std::vector<char> finger;       // per robot geom: may touch the object when allowed
+  std::vector<char> env_is_table; // per env geom
+  std::vector<char> robot_env_skip;  // per robot geom: never checked against env (e.g. base on the floor)
+  int object_mode = OBJECT_NONE;
+  Tf object_pose;          // static: world pose of the object frame
+  int attach_body = 0;     // attached: body the object rides on
+  Tf attach_local;         // attached: object frame in that body
+  bool fingers_touch_object = false;
+  bool object_touch_table = false;
+  double gripper = 0.0;    // finger-joint value
+  long long checks = 0;    // state checks performed
+
+
+  // ---- plain-pointer facade for the Cython boundary (4x4 matrices row-major)
+  void add_joint(int parent, const double* placement, int type, const double* axis, int qidx, int gidx,
+                 double travel) {
+    if (chain.joints.empty()) chain.joints.push_back(Joint{});  // universe
+    if (parent < 0 || parent >= (int)chain.joints.size()) throw std::out_of_range("joint parent out of range");
+    Joint j;
+    j.parent = parent;
+    j.placement = tf_from_rowmajor(placement);
+    j.type = type;
+    j.axis = Vec3(axis[0], axis[1], axis[2]).normalized();
+    j.qidx = qidx;
+    j.gidx = gidx;
+    j.travel = travel;
+    if (qidx >= chain.nq) chain.nq = qidx + 1;
+    chain.joints.push_back(j);
+  }
+  int num_bodies() const { return chain.joints.empty() ? 1 : (int)chain.joints.size(); }
+
+  static Geom make(int body, const double* T, std::shared_ptr<coal::CollisionGeometry> shape) {
+    Geom g;
+    g.body = body;
+    g.local = tf_from_rowmajor(T);
+    g.shape = std::move(shape);
+    finish_geom(g);
+    return g;
+  }
+  int add_geom(int where, int body, const double* T, int kind, const double* params,
+               const double* vertices, int nv, const int32_t* triangles, int nt, bool table) {
+    auto shape = kind == 3 ? make_mesh(vertices, nv, triangles, nt) : make_primitive(kind, params);
+    if (where == 0) {
+      if (body < 0 || body >= num_bodies()) throw std::out_of_range("geometry body out of range");
+      robot.push_back(make(body, T, shape));
+      finger.push_back(0);
+      robot_env_skip.push_back(0);
+      return (int)robot.size() - 1;
+    }
+    if (where == 1) {
+      env.push_back(make(0, T, shape));
+      env_is_table.push_back(table ? 1 : 0);
+      refresh_env();
+      return (int)env.size() - 1;
+    }
+    object.push_back(make(0, T, shape));
+    return (int)object.size() - 1;
+  }
+  void clear_object() { object.clear(); object_mode = OBJECT_NONE; compute_reach(); }
+  void set_object_static(const double* T) { object_pose = tf_from_rowmajor(T); object_mode = OBJECT_STATIC; compute_reach(); }
+  void set_object_attached(int body, const double* T) {
+    if (body < 0 || body >= num_bodies()) throw std::out_of_range("attach body out of range");
+    attach_body = body;
+    attach_local = tf_from_rowmajor(T);
+    object_mode = OBJECT_ATTACHED;
+    compute_reach();
+  }
+  void release_object() { object_mode = OBJECT_NONE; compute_reach(); }
+  void add_self_pair(int a, int b) {
+    if (a < 0 || b < 0 || a >= (int)robot.size() || b >= (int)robot.size()) throw std::out_of_range("self pair index");
+    self_pairs.emplace_back(a, b);
+  }
+  void body_poses(const double* q, double* out) const {
+    chain.forward(q, gripper, bodies);
+    for (size_t b = 0; b < bodies.size(); ++b) tf_to_rowmajor(bodies[b], out + 16 * b);
+  }
+  int list_contacts(const double* q, int* out, int max_out) const {
+    place(q);
+    std::vector<Contact> all;
+    collides(&all);
+    const int n = std::min((int)all.size(), max_out);
+    for (int i = 0; i < n; ++i) {
+      out[3 * i] = all[i].kind;
+      out[3 * i + 1] = all[i].a;
+      out[3 * i + 2] = all[i].b;
+    }
+    return (int)all.size();
+  }
+
+  // ---- setup
+  void finalize() {
+    finger.resize(robot.size(), 0);
+    robot_env_skip.resize(robot.size(), 0);
+    env_is_table.resize(env.size(), 0);
+    compute_reach();
+  }
+
+  // Upper bound (m/rad) of how far any robot or held-object point moves per unit of each
+  // planning joint: the sum of link offsets from that joint down to the farthest geometry.
+  std::vector<double> reach;
+  void compute_reach() {
+    const size_t nb = chain.joints.size();
+    std::vector<double> body_extent(nb, 0.0);  // farthest geometry point from the body origin
+    for (const Geom& g : robot) body_extent[g.body] = std::max(body_extent[g.body], g.local.p.norm() + g.radius);
+    if (object_mode == OBJECT_ATTACHED) {
+      for (const Geom& g : object) {
+        Tf t = attach_local * g.local;
+        body_extent[attach_body] = std::max(body_extent[attach_body], t.p.norm() + g.radius);
+      }
+    }
+    reach.assign(chain.nq, 0.0);
+    for (size_t j = 1; j < nb; ++j) {
+      const Joint& jt = chain.joints[j];
+      if (jt.qidx < 0) continue;
+      if (jt.type == PRISMATIC) {
+        reach[jt.qidx] = 1.0;
+        continue;
+      }
+      double best = 0.0;
+      for (size_t b = j; b < nb; ++b) {
+        if (!chain.is_ancestor((int)j, (int)b)) continue;
+        double path = 0.0;
+        for (int k = (int)b; k != (int)j; k = chain.joints[k].parent)
+          path += chain.joints[k].placement.p.norm() + std::abs(chain.joints[k].travel);
+        best = std::max(best, path + body_extent[b]);
+      }
+      reach[jt.qidx] = best;
+    }
+  }
+
+  // ---- queries
+  mutable std::vector<char> visited_;
+  mutable std::vector<Tf> bodies;
+  mutable std::vector<Tf> robot_tf, object_tf;
+  mutable std::vector<Aabb> robot_box, object_box;
+  std::vector<Aabb> env_box;
+
+  void refresh_env() {
+    env_box.resize(env.size());
+    for (size_t e = 0; e < env.size(); ++e) env_box[e] = world_aabb(env[e], env[e].local);
+  }
+
+  void place(const double* q) const {
+    chain.forward(q, gripper, bodies);
+    robot_tf.resize(robot.size());
+    robot_box.resize(robot.size());
+    for (size_t i = 0; i < robot.size(); ++i) {
+      robot_tf[i] = bodies[robot[i].body] * robot[i].local;
+      robot_box[i] = world_aabb(robot[i], robot_tf[i]);
+    }
+    object_tf.resize(object.size());
+    object_box.resize(object.size());
+    if (object_mode != OBJECT_NONE) {
+      Tf base = object_mode == OBJECT_STATIC ? object_pose : bodies[attach_body] * attach_local;
+      for (size_t i = 0; i < object.size(); ++i) {
+        object_tf[i] = base * object[i].local;
+        object_box[i] = world_aabb(object[i], object_tf[i]);
+      }
+    }
+  }
+
+  static bool exact(const Geom& a, const Tf& ta, const Geom& b, const Tf& tb) {
+    coal::CollisionRequest req;
+    coal::CollisionResult res;
+    coal::Transform3s t1(ta.R, ta.p), t2(tb.R, tb.p);
+    return coal::collide(a.shape.get(), t1, b.shape.get(), t2, req, res) > 0;
+  }
+
+  // Checks the pose last set by place(); stops at the first contact unless `all` is given.
+  bool collides(std::vector<Contact>* all) const {
+    bool hit = false;
+    auto report = [&](int kind, int a, int b) {
+      hit = true;
+      if (all) all->push_back(Contact{kind, a, b});
+      return all == nullptr;  // true: stop now
+    };
+    for (size_t i = 0; i < robot.size(); ++i) {
+      if (robot_env_skip[i]) continue;
+      for (size_t e = 0; e < env.size(); ++e) {
+        if (robot_box[i].overlaps(env_box[e]) && exact(robot[i], robot_tf[i], env[e], env[e].local))
+          if (report(1, (int)i, (int)e)) return true;
+      }
+    }
+    for (const auto& pr : self_pairs) {
+      if (robot_box[pr.first].overlaps(robot_box[pr.second]) &&
+          exact(robot[pr.first], robot_tf[pr.first], robot[pr.second], robot_tf[pr.second]))
+        if (report(0, pr.first, pr.second)) return true;
+    }
+    if (object_mode != OBJECT_NONE) {
+      for (size_t k = 0; k < object.size(); ++k) {
+        for (size_t i = 0; i < robot.size(); ++i) {
+          if (fingers_touch_object && finger[i]) continue;
+          if (robot_box[i].overlaps(object_box[k]) && exact(robot[i], robot_tf[i], object[k], object_tf[k]))
+            if (report(2, (int)i, (int)k)) return true;
+        }
+        for (size_t e = 0; e < env.size(); ++e) {
+          if (object_touch_table && env_is_table[e]) continue;
+          if (object_box[k].overlaps(env_box[e]) && exact(object[k], object_tf[k], env[e], env[e].local))
+            if (report(3, (int)k, (int)e)) return true;
+        }
+      }
+    }
+    return hit;
+  }
+
+  bool valid(const double* q) const {
+    ++const_cast<World*>(this)->checks;
+    place(q);
+    return !collides(nullptr);
+  }
+
+  // Number of interior checks an edge needs so that no point moves more than `resolution_m`
+  // between two consecutive checked states.
+  int edge_steps(const double* a, const double* b, double resolution_m) const {
+    double travel = 0.0;
+    for (int i = 0; i < chain.nq; ++i) travel += std::abs(b[i] - a[i]) * reach[i];
+    return std::max(1, (int)std::ceil(travel / resolution_m));
+  }
+
+  // Interior states of the straight segment a->b, checked in bisection order so that a
+  // collision in the middle is found early. Endpoints are the caller's to check.
+  bool edge_valid(const double* a, const double* b, double resolution_m, std::vector<double>& scratch) const {
+    const int n = edge_steps(a, b, resolution_m);
+    if (n <= 1) return true;
+    scratch.resize(chain.nq);
+    // bit-reversed (van der Corput) order over the interior steps 1..n-1
+    int levels = 1;
+    while ((1 << levels) < n) ++levels;
+    const int denom = 1 << levels;
+    visited_.assign(n, 0);
+    for (int k = 1; k < denom; ++k) {
+      int rev = 0;
+      for (int bit = 0; bit < levels; ++bit)
+        if (k & (1 << bit)) rev |= 1 << (levels - 1 - bit);
+      const long long idx = ((long long)rev * n + denom / 2) / denom;
+      if (idx <= 0 || idx >= n || visited_[idx]) continue;
+      visited_[idx] = 1;
+      const double t = (double)idx / n;
+      for (int i = 0; i < chain.nq; ++i) scratch[i] = a[i] + t * (b[i] - a[i]);
+      if (!valid(scratch.data())) return false;
+    }
+    return true;
+  }
+};
+
+}  // namespace regrasp

@@ -1,0 +1,272 @@
+# cython: language_level=3, boundscheck=False, wraparound=False, cdivision=True
+# distutils: language = c++
+"""Compiled core of regrasp: kinematic chain, Coal collision world (and the planner).
+
+Every public method checks its arguments (shape, dtype, finiteness, index ranges) before
+any pointer reaches C++, so bad input raises ValueError/IndexError here and never reads
+out of bounds. The per-state work (forward kinematics, broad phase, Coal narrow phase,
+edge interpolation) never calls back into Python.
+"""
+
+from libc.stdint cimport int32_t
+from libcpp cimport bool as cbool
+from libcpp.vector cimport vector
+
+import numpy as np
+cimport numpy as cnp
+
+cnp.import_array()
+
+cdef extern from "_core/world.hpp" namespace "regrasp" nogil:
+    cdef cppclass World:
+        long long checks
+        vector[char] finger
+        vector[char] robot_env_skip
+        double gripper
+        cbool fingers_touch_object
+        cbool object_touch_table
+        int object_mode
+        void add_joint(int parent, const double* placement, int type, const double* axis, int qidx, int gidx,
+                       double travel) except +
+        int num_bodies()
+        int add_geom(int where, int body, const double* T, int kind, const double* params,
+                     const double* vertices, int nv, const int32_t* triangles, int nt, cbool table) except +
+        void clear_object()
+        void set_object_static(const double* T)
+        void set_object_attached(int body, const double* T) except +
+        void release_object()
+        void add_self_pair(int a, int b) except +
+        void finalize()
+        void compute_reach()
+        void body_poses(const double* q, double* out)
+        int list_contacts(const double* q, int* out, int max_out)
+        cbool valid(const double* q)
+        int edge_steps(const double* a, const double* b, double resolution_m)
+        cbool edge_valid(const double* a, const double* b, double resolution_m, vector[double]& scratch)
+
+ROBOT, ENV, OBJECT = 0, 1, 2
+BOX, CYLINDER, SPHERE, MESH = 0, 1, 2, 3
+KINDS = ("self", "robot-env", "robot-object", "object-env")
+
+
+cdef cnp.ndarray _matrix(object T, str name):
+    cdef cnp.ndarray arr = np.ascontiguousarray(T, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[0] != 4 or arr.shape[1] != 4:
+        raise ValueError(f"{name}: expected a 4x4 transform, got shape {np.shape(T)}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: transform contains NaN or infinity")
+    return arr
+
+
+cdef class CollisionWorld:
+    """Robot, environment and object geometry with exact Coal checks.
+
+    Build it with `add_joint` (in Pinocchio's joint order), `add_geometry`, `add_self_pair`,
+    then `finalize()`. `regrasp.collision` does this from a `RobotModel`; use that.
+    """
+
+    cdef World* w
+    cdef int nq
+    cdef vector[double] scratch
+    cdef bint finalized
+
+    def __cinit__(self):
+        self.w = new World()
+        self.nq = 0
+        self.finalized = False
+
+    def __dealloc__(self):
+        del self.w
+
+    # ------------------------------------------------------------------ building
+    def add_joint(self, int parent, placement, int joint_type, axis, int qidx=-1, int gidx=-1, double travel=0.0):
+        """Append a joint (placement in its parent, revolute=0 / prismatic=1, unit axis)."""
+        cdef cnp.ndarray P = _matrix(placement, "placement")
+        cdef cnp.ndarray a = np.ascontiguousarray(axis, dtype=np.float64).ravel()
+        if a.shape[0] != 3 or not np.all(np.isfinite(a)) or np.linalg.norm(a) == 0:
+            raise ValueError(f"axis: expected a finite non-zero 3-vector, got {axis!r}")
+        if joint_type not in (0, 1):
+            raise ValueError(f"joint_type must be 0 (revolute) or 1 (prismatic), got {joint_type}")
+        if parent < 0 or parent >= self.w.num_bodies():
+            raise IndexError(f"parent {parent} out of range [0, {self.w.num_bodies()})")
+        if qidx < -1 or gidx < -1 or gidx > 0:
+            raise ValueError(f"qidx must be >= -1 and gidx -1 or 0, got {qidx}, {gidx}")
+        self.w.add_joint(parent, <double*>P.data, joint_type, <double*>a.data, qidx, gidx, travel)
+        if qidx + 1 > self.nq:
+            self.nq = qidx + 1
+
+    def add_geometry(self, int where, int body, T, int kind, params=(), vertices=None, triangles=None,
+                     bint table=False):
+        """Add a box (size), cylinder (radius, length), sphere (radius) or mesh (vertices, triangles).
+
+        `where` is 0 robot (T in `body`), 1 environment (T in the world), 2 object (T in the
+        object frame). Returns the geometry's index within its group.
+        """
+        cdef cnp.ndarray M = _matrix(T, "T")
+        cdef cnp.ndarray p = np.ascontiguousarray(params, dtype=np.float64).ravel()
+        cdef cnp.ndarray V = np.zeros((1, 3), dtype=np.float64)
+        cdef cnp.ndarray F = np.zeros((1, 3), dtype=np.int32)
+        need = {BOX: 3, CYLINDER: 2, SPHERE: 1, MESH: 0}
+        if where not in (ROBOT, ENV, OBJECT):
+            raise ValueError(f"where must be 0 (robot), 1 (env) or 2 (object), got {where}")
+        if kind not in need:
+            raise ValueError(f"kind must be 0 box, 1 cylinder, 2 sphere or 3 mesh, got {kind}")
+        if where == ROBOT and (body < 0 or body >= self.w.num_bodies()):
+            raise IndexError(f"body {body} out of range [0, {self.w.num_bodies()})")
+        if kind != MESH:
+            if p.shape[0] != need[kind] or not np.all(np.isfinite(p)) or np.any(p <= 0):
+                raise ValueError(f"params: expected {need[kind]} positive finite values, got {params!r}")
+        else:
+            V = np.ascontiguousarray(vertices, dtype=np.float64)
+            F = np.ascontiguousarray(triangles, dtype=np.int32)
+            if V.ndim != 2 or V.shape[1] != 3 or V.shape[0] < 3 or not np.all(np.isfinite(V)):
+                raise ValueError("vertices: expected a finite (N>=3, 3) array")
+            if F.ndim != 2 or F.shape[1] != 3 or F.shape[0] < 1:
+                raise ValueError("triangles: expected an (M>=1, 3) integer array")
+            if F.min() < 0 or F.max() >= V.shape[0]:
+                raise IndexError(f"triangles index vertices outside [0, {V.shape[0]})")
+        return self.w.add_geom(where, body, <double*>M.data, kind, <double*>p.data if kind != MESH else NULL,
+                               <double*>V.data, V.shape[0], <int32_t*>F.data, F.shape[0], table)
+
+    def add_self_pair(self, int a, int b):
+        self.w.add_self_pair(a, b)
+
+    def set_finger(self, int geom, bint is_finger):
+        """Mark a robot geometry as a finger: it may touch the object when that is allowed."""
+        if geom < 0 or geom >= <int>self.w.finger.size():
+            raise IndexError(f"robot geometry {geom} out of range")
+        self.w.finger[geom] = is_finger
+
+    def set_env_skip(self, int geom, bint skip):
+        """Never check this robot geometry against the environment (e.g. wheels on the floor)."""
+        if geom < 0 or geom >= <int>self.w.robot_env_skip.size():
+            raise IndexError(f"robot geometry {geom} out of range")
+        self.w.robot_env_skip[geom] = skip
+
+    def finalize(self):
+        self.w.finalize()
+        self.finalized = True
+
+    # ------------------------------------------------------------------ situation
+    property gripper_value:
+        """Finger-joint value (m) used by every check."""
+        def __get__(self):
+            return self.w.gripper
+        def __set__(self, double v):
+            if not np.isfinite(v):
+                raise ValueError("gripper_value must be finite")
+            self.w.gripper = v
+            self.w.compute_reach()
+
+    property fingers_touch_object:
+        def __get__(self):
+            return self.w.fingers_touch_object
+        def __set__(self, bint v):
+            self.w.fingers_touch_object = v
+
+    property object_touch_table:
+        def __get__(self):
+            return self.w.object_touch_table
+        def __set__(self, bint v):
+            self.w.object_touch_table = v
+
+    property checks:
+        """State checks performed so far."""
+        def __get__(self):
+            return self.w.checks
+        def __set__(self, long long v):
+            self.w.checks = v
+
+    property object_mode:
+        def __get__(self):
+            return self.w.object_mode
+
+    property num_bodies:
+        def __get__(self):
+            return self.w.num_bodies()
+
+    def clear_object(self):
+        self.w.clear_object()
+
+    def set_object_static(self, T_world_object):
+        cdef cnp.ndarray M = _matrix(T_world_object, "T_world_object")
+        self.w.set_object_static(<double*>M.data)
+
+    def set_object_attached(self, int body, T_body_object):
+        cdef cnp.ndarray M = _matrix(T_body_object, "T_body_object")
+        if body < 0 or body >= self.w.num_bodies():
+            raise IndexError(f"body {body} out of range")
+        self.w.set_object_attached(body, <double*>M.data)
+
+    def release_object(self):
+        self.w.release_object()
+
+    # ------------------------------------------------------------------ queries
+    cdef cnp.ndarray _q(self, object q, str name):
+        self._require()
+        cdef cnp.ndarray arr = np.ascontiguousarray(q, dtype=np.float64)
+        if arr.ndim != 1 or arr.shape[0] != self.nq:
+            raise ValueError(f"{name}: expected {self.nq} joint values, got shape {np.shape(q)}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name}: contains NaN or infinity")
+        return arr
+
+    cdef _require(self):
+        if not self.finalized:
+            raise RuntimeError("CollisionWorld.finalize() has not been called")
+
+    def is_valid(self, q):
+        """True when the configuration is free of every checked contact."""
+        cdef cnp.ndarray a = self._q(q, "q")
+        return self.w.valid(<double*>a.data)
+
+    def is_valid_batch(self, qs):
+        """Validity of each row of an (N, nq) array, in one call."""
+        self._require()
+        cdef cnp.ndarray Q = np.ascontiguousarray(qs, dtype=np.float64)
+        if Q.ndim != 2 or Q.shape[1] != self.nq:
+            raise ValueError(f"qs: expected shape (N, {self.nq}), got {np.shape(qs)}")
+        if not np.all(np.isfinite(Q)):
+            raise ValueError("qs: contains NaN or infinity")
+        cdef cnp.ndarray out = np.zeros(Q.shape[0], dtype=np.uint8)
+        cdef double* base = <double*>Q.data
+        cdef unsigned char* o = <unsigned char*>out.data
+        cdef Py_ssize_t i, n = Q.shape[0]
+        cdef int nq = self.nq
+        with nogil:
+            for i in range(n):
+                o[i] = self.w.valid(base + i * nq)
+        return out.astype(bool)
+
+    def edge_steps(self, q0, q1, double resolution_m=0.01):
+        cdef cnp.ndarray a = self._q(q0, "q0")
+        cdef cnp.ndarray b = self._q(q1, "q1")
+        if not resolution_m > 0:
+            raise ValueError("resolution_m must be > 0")
+        return self.w.edge_steps(<double*>a.data, <double*>b.data, resolution_m)
+
+    def is_edge_valid(self, q0, q1, double resolution_m=0.01, bint check_ends=True):
+        """True when the straight joint-space segment is free, checked so that no robot or
+        held-object point moves more than `resolution_m` between two checked states."""
+        cdef cnp.ndarray a = self._q(q0, "q0")
+        cdef cnp.ndarray b = self._q(q1, "q1")
+        if not resolution_m > 0:
+            raise ValueError("resolution_m must be > 0")
+        if check_ends and not (self.w.valid(<double*>a.data) and self.w.valid(<double*>b.data)):
+            return False
+        return self.w.edge_valid(<double*>a.data, <double*>b.data, resolution_m, self.scratch)
+
+    def contacts(self, q):
+        """Every contact at `q` as (kind, a, b): kind in KINDS, indices within their groups."""
+        cdef cnp.ndarray a = self._q(q, "q")
+        cdef int cap = 4096
+        cdef cnp.ndarray out = np.zeros((cap, 3), dtype=np.int32)
+        cdef int n = self.w.list_contacts(<double*>a.data, <int*>out.data, cap)
+        return [(KINDS[out[i, 0]], int(out[i, 1]), int(out[i, 2])) for i in range(min(n, cap))]
+
+    def body_poses(self, q):
+        """World pose (4x4) of every chain body at `q`: body 0 is the universe."""
+        cdef cnp.ndarray a = self._q(q, "q")
+        cdef cnp.ndarray out = np.zeros((self.w.num_bodies(), 4, 4), dtype=np.float64)
+        self.w.body_poses(<double*>a.data, <double*>out.data)
+        return out
