@@ -270,3 +270,233 @@ cdef class CollisionWorld:
         cdef cnp.ndarray out = np.zeros((self.w.num_bodies(), 4, 4), dtype=np.float64)
         self.w.body_poses(<double*>a.data, <double*>out.data)
         return out
+
+
+# ====================================================================== planner
+
+cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
+    ctypedef int (*UserConstraintFn)(void* ctx, const double* q, double* F, double* J)
+
+    cdef cppclass Tf:
+        pass
+
+    cdef cppclass Constraint:
+        int type
+        int body
+        double z0
+        int user_dim
+        UserConstraintFn user_fn
+        void* user_ctx
+
+    cdef cppclass PlannerSettings:
+        double resolution_m
+        double max_step
+        double interp_step
+        double stray_factor
+        double tolerance
+        int max_newton
+        int k_neighbors
+        double max_edge
+        int batch
+        int shortcut_rounds
+
+    cdef cppclass PlanStats:
+        long long collision_checks
+        long long samples
+        long long projections_failed
+        int roadmap_nodes
+        int roadmap_edges
+        int searches
+        double time_s
+
+    cdef cppclass LazyPRMCore "regrasp::LazyPRM":
+        LazyPRMCore(World* w, const double* lo, const double* hi)
+        Constraint constraint
+        PlannerSettings settings
+        void clear()
+        void clear_query()
+        int num_vertices()
+        double residual(const double* q)
+        cbool project(double* q)
+        int plan(const double* start, const double* goal, double time_limit_s, unsigned long long seed,
+                 vector[double]& path, PlanStats& st) except +
+
+cdef extern from *:
+    """
+    #include "_core/lazyprm.hpp"
+    static void regrasp_set_constraint_frame(regrasp::Constraint& c, const double* T, const double* u) {
+      c.body_object = regrasp::tf_from_rowmajor(T);
+      c.u = regrasp::Vec3(u[0], u[1], u[2]).normalized();
+    }
+    """
+    void regrasp_set_constraint_frame(Constraint& c, const double* T, const double* u)
+
+
+NONE, SLIDE, UPRIGHT, USER = 0, 1, 2, 3
+STATUS = ("solved", "timeout", "invalid_start", "invalid_goal")
+
+
+cdef int _user_trampoline(void* ctx, const double* q, double* F, double* J) noexcept with gil:
+    """Calls a Python (residual, jacobian) pair: the slower path for user constraints."""
+    cdef object fn = <object>ctx
+    cdef int n = fn.nq, m = fn.dim, i
+    try:
+        qa = np.empty(n)
+        for i in range(n):
+            qa[i] = q[i]
+        f = np.asarray(fn.residual(qa), dtype=np.float64).ravel()
+        jac = np.asarray(fn.jacobian(qa), dtype=np.float64)
+        if f.shape[0] != m or jac.shape != (m, n) or not (np.all(np.isfinite(f)) and np.all(np.isfinite(jac))):
+            fn.error = ValueError(f"user constraint returned residual shape {f.shape} / jacobian {jac.shape}, "
+                                  f"expected ({m},) / ({m}, {n}), finite")
+            return 1
+        for i in range(m):
+            F[i] = f[i]
+        flat = jac.ravel()
+        for i in range(m * n):
+            J[i] = flat[i]
+        return 0
+    except Exception as exc:  # reported after the planner returns
+        fn.error = exc
+        return 1
+
+
+cdef class LazyPRM:
+    """Constrained lazy PRM over one manifold; the roadmap persists across `plan` calls.
+
+    `clear()` drops the roadmap; `clear_query()` drops only the last start and goal.
+    """
+
+    cdef LazyPRMCore* core
+    cdef CollisionWorld world
+    cdef int nq
+    cdef object user  # keeps a user constraint alive while the core points at it
+    cdef public object lower, upper
+
+    def __cinit__(self, CollisionWorld world, lower, upper):
+        world._require()
+        cdef cnp.ndarray lo = np.ascontiguousarray(lower, dtype=np.float64)
+        cdef cnp.ndarray hi = np.ascontiguousarray(upper, dtype=np.float64)
+        if lo.ndim != 1 or hi.ndim != 1 or lo.shape[0] != world.nq or hi.shape[0] != world.nq:
+            raise ValueError(f"lower/upper: expected {world.nq} values each")
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo <= hi)):
+            raise ValueError("lower/upper: must be finite with lower <= upper")
+        self.world = world
+        self.nq = world.nq
+        self.lower, self.upper = lo.copy(), hi.copy()
+        self.core = new LazyPRMCore(world.w, <double*>lo.data, <double*>hi.data)
+        self.user = None
+
+    def __dealloc__(self):
+        if self.core != NULL:
+            del self.core
+
+    def configure(self, *, double resolution_m, double max_step, double interp_step, double stray_factor,
+                  double tolerance, int max_newton, int k_neighbors, double max_edge, int batch, int shortcut_rounds):
+        """Set every planner setting (validated in `regrasp.motion.PlannerSettings`)."""
+        vals = dict(resolution_m=resolution_m, max_step=max_step, interp_step=interp_step, stray_factor=stray_factor,
+                    tolerance=tolerance, max_edge=max_edge)
+        for k, v in vals.items():
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{k} must be a positive finite number, got {v}")
+        if max_newton < 1 or k_neighbors < 1 or batch < 1 or shortcut_rounds < 0:
+            raise ValueError("max_newton, k_neighbors, batch >= 1 and shortcut_rounds >= 0 required")
+        s = &self.core.settings
+        s.resolution_m, s.max_step, s.interp_step, s.stray_factor = resolution_m, max_step, interp_step, stray_factor
+        s.tolerance, s.max_newton, s.k_neighbors, s.max_edge = tolerance, max_newton, k_neighbors, max_edge
+        s.batch, s.shortcut_rounds = batch, shortcut_rounds
+
+    def set_constraint(self, int kind, int body=0, T_body_object=None, double z0=0.0, up_in_object=(0.0, 0.0, 1.0),
+                       user=None):
+        """Built-in constraint (NONE, SLIDE, UPRIGHT) on the object riding on `body`, or USER.
+
+        For USER, `user` has attributes `nq`, `dim`, `residual(q)` and `jacobian(q)`.
+        Changing the constraint drops the roadmap (it belonged to another manifold).
+        """
+        cdef cnp.ndarray T
+        cdef cnp.ndarray u
+        if kind not in (NONE, SLIDE, UPRIGHT, USER):
+            raise ValueError(f"constraint kind must be 0..3, got {kind}")
+        self.core.clear()
+        self.core.constraint.type = kind
+        self.user = None
+        if kind in (SLIDE, UPRIGHT):
+            if body < 0 or body >= self.world.w.num_bodies():
+                raise IndexError(f"body {body} out of range")
+            T = _matrix(T_body_object, "T_body_object")
+            u = np.ascontiguousarray(up_in_object, dtype=np.float64).ravel()
+            if u.shape[0] != 3 or not np.all(np.isfinite(u)) or np.linalg.norm(u) < 1e-9:
+                raise ValueError("up_in_object: expected a finite non-zero 3-vector")
+            if not np.isfinite(z0):
+                raise ValueError("z0 must be finite")
+            self.core.constraint.body = body
+            self.core.constraint.z0 = z0
+            regrasp_set_constraint_frame(self.core.constraint, <double*>T.data, <double*>u.data)
+        elif kind == USER:
+            if user is None or int(user.nq) != self.nq or int(user.dim) < 1 or int(user.dim) >= self.nq:
+                raise ValueError(f"user constraint needs nq == {self.nq} and 1 <= dim < nq")
+            user.error = None
+            self.user = user
+            self.core.constraint.user_dim = int(user.dim)
+            self.core.constraint.user_fn = _user_trampoline
+            self.core.constraint.user_ctx = <void*>user
+
+    def clear(self):
+        self.core.clear()
+
+    def clear_query(self):
+        self.core.clear_query()
+
+    property roadmap_nodes:
+        def __get__(self):
+            return self.core.num_vertices()
+
+    cdef cnp.ndarray _q(self, object q, str name):
+        cdef cnp.ndarray arr = np.ascontiguousarray(q, dtype=np.float64)
+        if arr.ndim != 1 or arr.shape[0] != self.nq:
+            raise ValueError(f"{name}: expected {self.nq} joint values, got shape {np.shape(q)}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name}: contains NaN or infinity")
+        return arr
+
+    def residual(self, q):
+        """Norm of the constraint residual at `q` (0 for free motion)."""
+        cdef cnp.ndarray a = self._q(q, "q")
+        r = self.core.residual(<double*>a.data)
+        self._raise_user()
+        return r
+
+    def project(self, q):
+        """`q` projected onto the manifold within the joint limits, or None."""
+        cdef cnp.ndarray a = self._q(q, "q").copy()
+        ok = self.core.project(<double*>a.data)
+        self._raise_user()
+        return a if ok else None
+
+    def _raise_user(self):
+        if self.user is not None and self.user.error is not None:
+            err, self.user.error = self.user.error, None
+            raise err
+
+    def plan(self, start, goal, double time_limit_s, unsigned long long seed):
+        """(status, path (N, nq), stats dict). Start and goal are checked by the caller
+        against limits and the manifold; here only shapes and finiteness."""
+        cdef cnp.ndarray a = self._q(start, "start")
+        cdef cnp.ndarray b = self._q(goal, "goal")
+        if not (np.isfinite(time_limit_s) and time_limit_s > 0):
+            raise ValueError(f"time_limit_s must be a positive finite number, got {time_limit_s}")
+        cdef vector[double] path
+        cdef PlanStats st
+        cdef int status
+        if self.user is None:
+            with nogil:
+                status = self.core.plan(<double*>a.data, <double*>b.data, time_limit_s, seed, path, st)
+        else:
+            status = self.core.plan(<double*>a.data, <double*>b.data, time_limit_s, seed, path, st)
+            self._raise_user()
+        n = path.size() // self.nq
+        out = np.array([path[i] for i in range(path.size())], dtype=np.float64).reshape(n, self.nq)
+        stats = dict(collision_checks=st.collision_checks, samples=st.samples,
+                     projections_failed=st.projections_failed, roadmap_nodes=st.roadmap_nodes,
+                     roadmap_edges=st.roadmap_edges, searches=st.searches, planning_time_s=st.time_s)
+        return STATUS[status], out, stats

@@ -1,0 +1,511 @@
+// Constrained LazyPRM: samples projected onto a manifold, lazy vertex/edge validation,
+// A* search, shortcutting that stays on the manifold, a roadmap kept across queries.
+//
+// Everything per sample runs here: constraint residual and Jacobian, Newton projection,
+// constrained interpolation, nearest neighbours, graph search and collision checks.
+#pragma once
+
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <queue>
+#include <random>
+#include <unordered_map>
+#include <vector>
+
+#include "world.hpp"
+
+namespace regrasp {
+
+enum ConstraintType : int { CONSTRAINT_NONE = 0, CONSTRAINT_SLIDE = 1, CONSTRAINT_UPRIGHT = 2, CONSTRAINT_USER = 3 };
+
+// A user constraint evaluated outside (Python): fills F (m) and J (m x nq, row-major); returns 0 on success.
+typedef int (*UserConstraintFn)(void* ctx, const double* q, double* F, double* J);
+
+// The held object's height and/or tilt fixed: F(q) = [z - z0, (R u)_x, (R u)_y] for slide,
+// [(R u)_x, (R u)_y] for upright, where R is the object's world rotation and u the world
+// up axis seen in the object frame on the manifold (so R u = z-hat there).
+struct Constraint {
+  int type = CONSTRAINT_NONE;
+  int body = 0;      // chain body the object rides on
+  Tf body_object;    // object frame in that body
+  double z0 = 0.0;   // slide: object-frame origin height (m)
+  Vec3 u = Vec3::UnitZ();
+  int user_dim = 0;
+  UserConstraintFn user_fn = nullptr;
+  void* user_ctx = nullptr;
+
+  int dim() const {
+    switch (type) {
+      case CONSTRAINT_SLIDE: return 3;
+      case CONSTRAINT_UPRIGHT: return 2;
+      case CONSTRAINT_USER: return user_dim;
+      default: return 0;
+    }
+  }
+
+  // F (dim) and J (dim x nq row-major). Returns false if a user callback failed.
+  bool eval(const Chain& chain, const double* q, double gripper, std::vector<Tf>& bodies, double* F, double* J) const {
+    if (type == CONSTRAINT_USER) return user_fn(user_ctx, q, F, J) == 0;
+    if (type == CONSTRAINT_NONE) return true;
+    chain.forward(q, gripper, bodies);
+    const Tf obj = bodies[body] * body_object;
+    const Vec3 w = obj.R * u;
+    std::vector<double> full(6 * chain.nq);
+    chain.point_jacobian(bodies, body, obj.p, full.data());
+    const int nq = chain.nq;
+    int row = 0;
+    if (type == CONSTRAINT_SLIDE) {
+      F[row] = obj.p.z() - z0;
+      for (int i = 0; i < nq; ++i) J[row * nq + i] = full[2 * nq + i];
+      ++row;
+    }
+    // d w = omega x w
+    F[row] = w.x();
+    F[row + 1] = w.y();
+    for (int i = 0; i < nq; ++i) {
+      const double ox = full[3 * nq + i], oy = full[4 * nq + i], oz = full[5 * nq + i];
+      J[row * nq + i] = oy * w.z() - oz * w.y();
+      J[(row + 1) * nq + i] = oz * w.x() - ox * w.z();
+    }
+    return true;
+  }
+};
+
+struct PlannerSettings {
+  double resolution_m = 0.01;        // collision-check resolution along edges (m of point travel)
+  double max_step = 0.05;            // largest change of any joint between path waypoints (rad or m)
+  double interp_step = 0.04;         // constrained interpolation step (joint-space norm)
+  double stray_factor = 2.0;         // reject a step longer than stray_factor * interp_step
+  double tolerance = 1e-5;           // projection tolerance on |F| (m, or sine of tilt)
+  int max_newton = 50;               // Newton iterations per projection
+  int k_neighbors = 12;              // roadmap connections per new vertex
+  double max_edge = 1.5;             // longest roadmap edge (joint-space norm)
+  int batch = 64;                    // samples added when the roadmap has no path
+  int shortcut_rounds = 60;          // shortcut attempts on a found path
+};
+
+struct PlanStats {
+  long long collision_checks = 0;
+  long long samples = 0;
+  long long projections_failed = 0;
+  int roadmap_nodes = 0;
+  int roadmap_edges = 0;
+  int searches = 0;
+  double time_s = 0.0;
+};
+
+enum PlanStatus : int { STATUS_SOLVED = 0, STATUS_TIMEOUT = 1, STATUS_INVALID_START = 2, STATUS_INVALID_GOAL = 3 };
+
+class LazyPRM {
+ public:
+  World* world;
+  Constraint constraint;
+  PlannerSettings settings;
+  std::vector<double> lower, upper;
+  int nq;
+
+  LazyPRM(World* w, const double* lo, const double* hi) : world(w), nq(w->chain.nq) {
+    lower.assign(lo, lo + nq);
+    upper.assign(hi, hi + nq);
+  }
+
+  // ---------------------------------------------------------------- roadmap
+  enum : char { UNKNOWN = 0, VALID = 1, INVALID = 2 };
+  struct Edge {
+    int to;
+    double cost;
+    int id;  // index into edge_data
+  };
+  struct EdgeData {
+    int a, b;  // a < b
+    char state = UNKNOWN;
+    std::vector<double> path;  // interior waypoints from a to b (constrained edges), flattened
+  };
+  std::vector<double> verts;     // flattened nq x N
+  std::vector<char> vstate;
+  std::vector<std::vector<Edge>> adj;
+  std::vector<EdgeData> edges;
+  std::vector<char> query_vertex;  // start/goal of the current query, dropped by clear_query
+  std::mt19937_64 rng{0};
+
+  int num_vertices() const { return (int)vstate.size(); }
+  const double* vertex(int i) const { return verts.data() + (size_t)i * nq; }
+
+  void clear() {
+    verts.clear();
+    vstate.clear();
+    adj.clear();
+    edges.clear();
+    query_vertex.clear();
+  }
+
+  // Query vertices and their edges are removed; the rest of the roadmap stays.
+  void clear_query() {
+    bool any = false;
+    for (char c : query_vertex) any |= c != 0;
+    if (!any) return;
+    std::vector<int> remap(num_vertices(), -1);
+    std::vector<double> nv;
+    std::vector<char> ns;
+    int n = 0;
+    for (int i = 0; i < num_vertices(); ++i) {
+      if (query_vertex[i]) continue;
+      remap[i] = n++;
+      nv.insert(nv.end(), vertex(i), vertex(i) + nq);
+      ns.push_back(vstate[i]);
+    }
+    std::vector<EdgeData> ne;
+    for (auto& e : edges) {
+      if (remap[e.a] < 0 || remap[e.b] < 0) continue;
+      EdgeData d = e;
+      d.a = remap[e.a];
+      d.b = remap[e.b];
+      ne.push_back(std::move(d));
+    }
+    verts.swap(nv);
+    vstate.swap(ns);
+    edges.swap(ne);
+    query_vertex.assign(n, 0);
+    adj.assign(n, {});
+    for (int id = 0; id < (int)edges.size(); ++id) {
+      const auto& e = edges[id];
+      double c = dist(vertex(e.a), vertex(e.b));
+      adj[e.a].push_back(Edge{e.b, c, id});
+      adj[e.b].push_back(Edge{e.a, c, id});
+    }
+  }
+
+  double dist(const double* a, const double* b) const {
+    double s = 0.0;
+    for (int i = 0; i < nq; ++i) {
+      const double d = a[i] - b[i];
+      s += d * d;
+    }
+    return std::sqrt(s);
+  }
+
+  int add_vertex(const double* q, char state, bool is_query) {
+    verts.insert(verts.end(), q, q + nq);
+    vstate.push_back(state);
+    adj.emplace_back();
+    query_vertex.push_back(is_query ? 1 : 0);
+    return num_vertices() - 1;
+  }
+
+  void connect(int v) {
+    // k nearest among existing vertices (brute force: the roadmaps stay in the thousands)
+    const int n = num_vertices();
+    std::vector<std::pair<double, int>> cand;
+    cand.reserve(n);
+    for (int i = 0; i < n; ++i) {
+      if (i == v || vstate[i] == INVALID) continue;
+      const double d = dist(vertex(v), vertex(i));
+      if (d <= settings.max_edge) cand.emplace_back(d, i);
+    }
+    const int k = std::min<int>(settings.k_neighbors, (int)cand.size());
+    std::partial_sort(cand.begin(), cand.begin() + k, cand.end());
+    for (int j = 0; j < k; ++j) {
+      const int u = cand[j].second;
+      bool linked = false;
+      for (const Edge& x : adj[v]) linked |= x.to == u;
+      if (linked) continue;
+      EdgeData e;
+      e.a = std::min(u, v);
+      e.b = std::max(u, v);
+      edges.push_back(std::move(e));
+      const int id = (int)edges.size() - 1;
+      adj[v].push_back(Edge{u, cand[j].first, id});
+      adj[u].push_back(Edge{v, cand[j].first, id});
+    }
+  }
+
+  // ---------------------------------------------------------------- constraint
+  std::vector<Tf> bodies_;
+  std::vector<double> F_, J_, JJt_, y_;
+
+  bool within_limits(const double* q) const {
+    for (int i = 0; i < nq; ++i)
+      if (q[i] < lower[i] || q[i] > upper[i]) return false;
+    return true;
+  }
+
+  double residual(const double* q) {
+    const int m = constraint.dim();
+    if (m == 0) return 0.0;
+    F_.resize(m);
+    J_.resize((size_t)m * nq);
+    if (!constraint.eval(world->chain, q, world->gripper, bodies_, F_.data(), J_.data()))
+      return std::numeric_limits<double>::infinity();
+    double s = 0.0;
+    for (double f : F_) s += f * f;
+    return std::sqrt(s);
+  }
+
+  // Newton: q <- q - J^T (J J^T + eps)^-1 F, clipped to the joint limits.
+  bool project(double* q) {
+    const int m = constraint.dim();
+    if (m == 0) return within_limits(q);
+    for (int it = 0; it <= settings.max_newton; ++it) {
+      const double r = residual(q);
+      if (!std::isfinite(r)) return false;
+      if (r < settings.tolerance) return within_limits(q);
+      if (it == settings.max_newton) break;
+      Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J(J_.data(), m, nq);
+      Eigen::Map<Eigen::VectorXd> F(F_.data(), m);
+      Eigen::MatrixXd JJt = J * J.transpose();
+      JJt.diagonal().array() += 1e-10;
+      Eigen::VectorXd y = JJt.ldlt().solve(F);
+      Eigen::VectorXd dq = J.transpose() * y;
+      for (int i = 0; i < nq; ++i) q[i] = std::min(std::max(q[i] - dq(i), lower[i]), upper[i]);
+    }
+    return false;
+  }
+
+  // ---------------------------------------------------------------- local planning
+  // Waypoints from a to b (excluding a, including b), each step <= max_step in every
+  // joint, on the manifold and collision-checked. Returns false when the manifold path
+  // strays, stalls or collides.
+  bool steer(const double* a, const double* b, std::vector<double>& out, const std::chrono::steady_clock::time_point& deadline) {
+    out.clear();
+    std::vector<double> cur(a, a + nq), next(nq);
+    if (constraint.dim() == 0) {
+      // straight segment, densified for the max_step rule, checked as one edge
+      if (!world->edge_valid(a, b, settings.resolution_m, scratch_)) return false;
+      double worst = 0.0;
+      for (int i = 0; i < nq; ++i) worst = std::max(worst, std::abs(b[i] - a[i]));
+      const int n = std::max(1, (int)std::ceil(worst / settings.max_step - 1e-12));
+      for (int k = 1; k <= n; ++k)
+        for (int i = 0; i < nq; ++i) out.push_back(a[i] + (b[i] - a[i]) * k / n);
+      return true;
+    }
+    double remaining = dist(a, b);
+    int guard = 0;
+    const int max_steps = (int)std::ceil(remaining / (0.25 * settings.interp_step)) + 20;
+    while (true) {
+      if (++guard > max_steps) return false;
+      if ((guard & 7) == 0 && std::chrono::steady_clock::now() > deadline) return false;
+      double d = dist(cur.data(), b);
+      bool last = d <= settings.interp_step;
+      double step = settings.interp_step;
+      bool accepted = false;
+      for (int tries = 0; tries < 4 && !accepted; ++tries) {
+        const double t = last ? 1.0 : step / d;
+        for (int i = 0; i < nq; ++i) next[i] = cur[i] + t * (b[i] - cur[i]);
+        if (!project(next.data())) { step *= 0.5; last = false; continue; }
+        const double moved = dist(cur.data(), next.data());
+        double worst = 0.0;
+        for (int i = 0; i < nq; ++i) worst = std::max(worst, std::abs(next[i] - cur[i]));
+        if (moved > settings.stray_factor * std::max(step, 1e-9) && !last) { step *= 0.5; continue; }
+        if (worst > settings.max_step) { step *= 0.5; last = false; continue; }
+        accepted = true;
+      }
+      if (!accepted) return false;
+      const double nd = dist(next.data(), b);
+      if (!last && nd >= d - 1e-9) return false;  // no progress: the manifold bends away
+      if (!world->valid(next.data())) return false;
+      if (!world->edge_valid(cur.data(), next.data(), settings.resolution_m, scratch_)) return false;
+      out.insert(out.end(), next.begin(), next.end());
+      cur = next;
+      if (nd < 1e-9) break;
+      if (last) {
+        // projection of b landed elsewhere: only accept if it is b itself
+        if (nd > 1e-6) return false;
+        break;
+      }
+    }
+    // snap the final waypoint exactly onto b
+    for (int i = 0; i < nq; ++i) out[out.size() - nq + i] = b[i];
+    return true;
+  }
+
+  // ---------------------------------------------------------------- search
+  std::vector<double> scratch_;
+
+  bool astar(int s, int g, std::vector<int>& route) {
+    const int n = num_vertices();
+    std::vector<double> gcost(n, std::numeric_limits<double>::infinity());
+    std::vector<int> parent(n, -1);
+    std::vector<char> closed(n, 0);
+    using QE = std::pair<double, int>;
+    std::priority_queue<QE, std::vector<QE>, std::greater<QE>> open;
+    gcost[s] = 0.0;
+    open.emplace(dist(vertex(s), vertex(g)), s);
+    while (!open.empty()) {
+      const int v = open.top().second;
+      open.pop();
+      if (closed[v]) continue;
+      closed[v] = 1;
+      if (v == g) break;
+      for (const Edge& e : adj[v]) {
+        if (edges[e.id].state == INVALID || vstate[e.to] == INVALID) continue;
+        const double c = gcost[v] + e.cost;
+        if (c < gcost[e.to]) {
+          gcost[e.to] = c;
+          parent[e.to] = v;
+          open.emplace(c + dist(vertex(e.to), vertex(g)), e.to);
+        }
+      }
+    }
+    if (parent[g] < 0 && s != g) return false;
+    route.clear();
+    for (int v = g; v != -1; v = parent[v]) route.push_back(v);
+    std::reverse(route.begin(), route.end());
+    return true;
+  }
+
+  int edge_between(int a, int b) const {
+    for (const Edge& e : adj[a])
+      if (e.to == b && edges[e.id].state != INVALID) return e.id;
+    return -1;
+  }
+
+  // Validate a route lazily: vertices first, then edges from both ends inward.
+  bool validate(const std::vector<int>& route, const std::chrono::steady_clock::time_point& deadline) {
+    for (int v : route) {
+      if (vstate[v] == UNKNOWN) vstate[v] = world->valid(vertex(v)) ? VALID : INVALID;
+      if (vstate[v] == INVALID) return false;
+    }
+    std::vector<double> buf;
+    const int m = (int)route.size() - 1;
+    for (int k = 0; k < m; ++k) {
+      const int i = (k % 2 == 0) ? k / 2 : m - 1 - k / 2;
+      const int id = edge_between(route[i], route[i + 1]);
+      if (id < 0) return false;
+      EdgeData& e = edges[id];
+      if (e.state == VALID) continue;
+      if (std::chrono::steady_clock::now() > deadline) return false;
+      const bool ok = steer(vertex(e.a), vertex(e.b), buf, deadline);
+      if (!ok) {
+        e.state = INVALID;
+        return false;
+      }
+      e.state = VALID;
+      e.path.assign(buf.begin(), buf.end() - nq);  // interior waypoints
+    }
+    return true;
+  }
+
+  void append_edge(int from, int to, std::vector<double>& path) {
+    const int id = edge_between(from, to);
+    const EdgeData& e = edges[id];
+    const int inner = (int)e.path.size() / nq;
+    if (from == e.a) {
+      path.insert(path.end(), e.path.begin(), e.path.end());
+    } else {
+      for (int k = inner - 1; k >= 0; --k) path.insert(path.end(), e.path.begin() + (size_t)k * nq, e.path.begin() + (size_t)(k + 1) * nq);
+    }
+    path.insert(path.end(), vertex(to), vertex(to) + nq);
+  }
+
+  bool sample(std::vector<double>& q) {
+    std::uniform_real_distribution<double> U(0.0, 1.0);
+    q.resize(nq);
+    for (int i = 0; i < nq; ++i) q[i] = lower[i] + U(rng) * (upper[i] - lower[i]);
+    return project(q.data());
+  }
+
+  void grow(int count, const std::chrono::steady_clock::time_point& deadline, PlanStats& st) {
+    std::vector<double> q;
+    for (int i = 0; i < count; ++i) {
+      if ((i & 7) == 0 && std::chrono::steady_clock::now() > deadline) return;
+      ++st.samples;
+      if (!sample(q)) { ++st.projections_failed; continue; }
+      const char state = world->valid(q.data()) ? VALID : INVALID;
+      if (state == INVALID) continue;  // an invalid sample would never be used: do not keep it
+      const int v = add_vertex(q.data(), state, false);
+      connect(v);
+    }
+  }
+
+  // Shortcut: replace the stretch between two random waypoints by a direct (manifold) path.
+  void shortcut(std::vector<double>& path, const std::chrono::steady_clock::time_point& deadline) {
+    std::vector<double> buf;
+    for (int round = 0; round < settings.shortcut_rounds; ++round) {
+      const int n = (int)path.size() / nq;
+      if (n < 3 || std::chrono::steady_clock::now() > deadline) return;
+      std::uniform_int_distribution<int> U(0, n - 1);
+      int i = U(rng), j = U(rng);
+      if (i > j) std::swap(i, j);
+      if (j - i < 2) continue;
+      double old_len = 0.0;
+      for (int k = i; k < j; ++k) old_len += dist(&path[(size_t)k * nq], &path[(size_t)(k + 1) * nq]);
+      const double direct = dist(&path[(size_t)i * nq], &path[(size_t)j * nq]);
+      if (direct > 0.95 * old_len) continue;
+      if (!steer(&path[(size_t)i * nq], &path[(size_t)j * nq], buf, deadline)) continue;
+      double new_len = 0.0;
+      const double* prev = &path[(size_t)i * nq];
+      for (size_t k = 0; k < buf.size() / nq; ++k) {
+        new_len += dist(prev, &buf[k * nq]);
+        prev = &buf[k * nq];
+      }
+      if (new_len >= old_len) continue;
+      std::vector<double> out(path.begin(), path.begin() + (size_t)(i + 1) * nq);
+      out.insert(out.end(), buf.begin(), buf.end());
+      out.insert(out.end(), path.begin() + (size_t)(j + 1) * nq, path.end());
+      path.swap(out);
+    }
+  }
+
+  // ---------------------------------------------------------------- query
+  int plan(const double* start, const double* goal, double time_limit_s, unsigned long long seed,
+           std::vector<double>& path, PlanStats& st) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto deadline = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                   std::chrono::duration<double>(time_limit_s));
+    const long long checks0 = world->checks;
+    rng.seed(seed);
+    path.clear();
+    st = PlanStats{};
+    auto finish = [&](int status) {
+      st.collision_checks = world->checks - checks0;
+      st.roadmap_nodes = num_vertices();
+      st.roadmap_edges = (int)edges.size();
+      st.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      return status;
+    };
+    clear_query();
+    if (!world->valid(start)) return finish(STATUS_INVALID_START);
+    if (!world->valid(goal)) return finish(STATUS_INVALID_GOAL);
+    const int s = add_vertex(start, VALID, true);
+    connect(s);
+    const int g = add_vertex(goal, VALID, true);
+    connect(g);
+    // the direct connection first: free queries are often one edge
+    {
+      std::vector<double> buf;
+      if (steer(start, goal, buf, deadline)) {
+        path.assign(start, start + nq);
+        path.insert(path.end(), buf.begin(), buf.end());
+        return finish(STATUS_SOLVED);
+      }
+    }
+    if (num_vertices() < 2 * settings.batch) {
+      grow(2 * settings.batch, deadline, st);
+      connect(s);
+      connect(g);
+    }
+    std::vector<int> route;
+    int batch = settings.batch;
+    while (std::chrono::steady_clock::now() < deadline) {
+      ++st.searches;
+      if (astar(s, g, route)) {
+        if (validate(route, deadline)) {
+          path.assign(start, start + nq);
+          for (size_t k = 0; k + 1 < route.size(); ++k) append_edge(route[k], route[k + 1], path);
+          shortcut(path, deadline);
+          return finish(STATUS_SOLVED);
+        }
+        continue;
+      }
+      grow(batch, deadline, st);
+      connect(s);  // the query's ends were inserted into a sparser roadmap
+      connect(g);
+      batch = std::min(batch * 2, 4096);
+    }
+    return finish(STATUS_TIMEOUT);
+  }
+};
+
+}  // namespace regrasp

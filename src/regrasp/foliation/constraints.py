@@ -1,0 +1,162 @@
+"""Manifold constraints: what a held object must keep while the robot moves.
+
+A constraint is `F(q) = 0` with Jacobian `J(q)`. The built-ins are evaluated in the
+compiled core (no Python per Newton step); this module describes them, computes their
+reference values from a start configuration, and evaluates them independently with
+Pinocchio so that paths can be verified against a second implementation.
+
+- `slide`: the object's height, roll and pitch stay at their values in `start`
+  (3 equations) — it moves on the table plane in x, y and yaw only.
+- `upright`: the object's roll and pitch stay fixed (2 equations) — it is carried
+  upright.
+- `none`: free motion.
+
+Without a held object the constraint applies to the grasp frame itself.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import Enum
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InvalidArgumentError
+from ..geometry import Transform, invert
+from ..robots import RobotModel
+from ..specs import Box, Cylinder, Mesh, Part, Sphere
+
+
+class ConstraintKind(str, Enum):
+    NONE = "none"
+    SLIDE = "slide"
+    UPRIGHT = "upright"
+
+
+@runtime_checkable
+class UserConstraint(Protocol):
+    """A constraint written in Python (the slower path: one Python call per evaluation).
+
+    `nq` must equal the robot's planning joints, `dim` the number of equations
+    (1 <= dim < nq); `residual(q)` returns shape (dim,), `jacobian(q)` shape (dim, nq).
+    """
+
+    nq: int
+    dim: int
+
+    def residual(self, q: np.ndarray) -> np.ndarray: ...
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray: ...
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class ManifoldConstraint:
+    """A built-in constraint with its reference values.
+
+    `grasp` is the grasp frame in the object frame (identity: the grasp frame itself is
+    constrained); `z0` the object-frame origin's height on the manifold (slide);
+    `up_in_object` the world up axis expressed in the object frame on the manifold.
+    """
+
+    kind: ConstraintKind
+    grasp: Transform
+    z0: float = 0.0
+    up_in_object: tuple[float, float, float] = (0.0, 0.0, 1.0)
+
+    @classmethod
+    def free(cls) -> "ManifoldConstraint":
+        return cls(kind=ConstraintKind.NONE, grasp=np.eye(4))
+
+    @classmethod
+    def at(cls, kind: ConstraintKind | str, robot: RobotModel, data: pin.Data, q: Sequence[float],
+           grasp: Transform | None = None) -> "ManifoldConstraint":
+        """The constraint of `kind` whose manifold passes through configuration `q`."""
+        kind = ConstraintKind(kind)
+        grasp = np.eye(4) if grasp is None else np.asarray(grasp, dtype=float)
+        if kind is ConstraintKind.NONE:
+            return cls(kind=kind, grasp=grasp)
+        T = object_pose(robot, data, q, grasp)
+        up = T[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+        return cls(kind=kind, grasp=grasp, z0=float(T[2, 3]), up_in_object=tuple(float(v) for v in up))
+
+    @property
+    def dim(self) -> int:
+        return {ConstraintKind.NONE: 0, ConstraintKind.SLIDE: 3, ConstraintKind.UPRIGHT: 2}[self.kind]
+
+    def key(self, decimals: int = 6) -> tuple:
+        """Hashable identity of the manifold, for roadmap reuse."""
+        return (self.kind.value, tuple(np.round(self.grasp, decimals).ravel()), round(self.z0, decimals),
+                tuple(round(v, decimals) for v in self.up_in_object))
+
+    def deviation(self, robot: RobotModel, data: pin.Data, q: Sequence[float]) -> tuple[float, float]:
+        """(height error m, tilt error rad) at `q`, computed with Pinocchio (not the core)."""
+        if self.kind is ConstraintKind.NONE:
+            return 0.0, 0.0
+        T = object_pose(robot, data, q, self.grasp)
+        w = T[:3, :3] @ np.asarray(self.up_in_object)
+        tilt = math.acos(max(-1.0, min(1.0, float(w[2]) / float(np.linalg.norm(w)))))
+        height = abs(float(T[2, 3]) - self.z0) if self.kind is ConstraintKind.SLIDE else 0.0
+        return height, tilt
+
+
+def object_pose(robot: RobotModel, data: pin.Data, q: Sequence[float], grasp: Transform) -> Transform:
+    """World pose of an object held in `grasp`: FK_ee(q) · T_ee_grasp · grasp⁻¹ (FORMATS.md)."""
+    qp = robot.configuration(np.asarray(q, dtype=float))
+    pin.framesForwardKinematics(robot.model, data, qp)
+    return np.asarray(data.oMf[robot.ee_frame_id].homogeneous) @ robot.T_ee_grasp @ invert(grasp)
+
+
+def _support(part: Part, direction: np.ndarray) -> tuple[float, float]:
+    """(min, max) of the part's points projected on `direction` (object frame)."""
+    R, p = part.pose[:3, :3], part.pose[:3, 3]
+    d_local = R.T @ direction
+    c = float(direction @ p)
+    shape = part.shape
+    if isinstance(shape, Box):
+        h = float(np.abs(d_local) @ (0.5 * np.asarray(shape.size)))
+    elif isinstance(shape, Cylinder):
+        along = abs(float(d_local[2]))
+        h = shape.radius * math.sqrt(max(0.0, 1.0 - along * along)) + 0.5 * shape.length * along
+    elif isinstance(shape, Sphere):
+        h = shape.radius
+    elif isinstance(shape, Mesh):
+        from ..collision import shape_arrays  # noqa: PLC0415
+
+        _, vertices, _ = shape_arrays(shape)
+        proj = np.asarray(vertices) @ d_local
+        return c + float(proj.min()), c + float(proj.max())
+    else:  # pragma: no cover - specs admit no other shape
+        raise InvalidArgumentError("part", f"unknown shape {shape!r}")
+    return c - h, c + h
+
+
+def object_width_along(parts: Sequence[Part], grasp: Transform, *, pad_half_length_m: float = 0.03,
+                       pad_half_height_m: float = 0.0135) -> float:
+    """Pad opening (m) that just encloses the object between the fingers.
+
+    Only parts that reach into the pads' swept slab (within `pad_half_length_m` along the
+    fingers and `pad_half_height_m` across them, about the grasp origin) count: a hammer
+    held by the handle closes on the handle, not on the head. The fingers close
+    symmetrically about the grasp origin, so the opening is twice the farther extent.
+    """
+    g = np.asarray(grasp, dtype=float)
+    origin = g[:3, 3]
+    axis, along, across = g[:3, 1], g[:3, 0], g[:3, 2]
+
+    def reaches(part: Part) -> bool:
+        for direction, half in ((along, pad_half_length_m), (across, pad_half_height_m)):
+            lo, hi = _support(part, direction)
+            c = float(direction @ origin)
+            if hi < c - half or lo > c + half:
+                return False
+        return True
+
+    held = [p for p in parts if reaches(p)] or list(parts)
+    c = float(axis @ origin)
+    lo = min(_support(p, axis)[0] for p in held)
+    hi = max(_support(p, axis)[1] for p in held)
+    return 2.0 * max(hi - c, c - lo, 0.0)

@@ -1,0 +1,348 @@
+"""Motion planning on one manifold at a time, with one roadmap per manifold reused.
+
+`MotionPlanner(scene).plan(start, goal, constraint=..., time_limit_s=..., seed=...)`
+answers one query with a typed `MotionResult`. The planner keeps a compiled
+`LazyPRM` (and its own collision world) per manifold — a constraint plus the
+situation it holds in (object pose or grasp, gripper opening) — so that re-planning
+on the same manifold reuses the roadmap, as the task planner does again and again.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from . import _lazyprm
+from .collision import CollisionChecker, Situation
+from .errors import InvalidArgumentError
+from .foliation.constraints import ConstraintKind, ManifoldConstraint, UserConstraint, object_width_along
+from .geometry import Transform, invert
+from .scene import Scene
+from .specs import ConstraintSpec, ObjectSpec
+from .trajectory import PathResult, PathStatus
+
+log = logging.getLogger(__name__)
+
+START_TOLERANCE_M = 1e-3     # FORMATS: start/goal on the manifold, height within 1 mm
+START_TOLERANCE_RAD = 1e-3   # and angles within 1e-3 rad
+PATH_TOLERANCE_M = 2e-3      # every waypoint: height within 2 mm
+PATH_TOLERANCE_RAD = math.radians(1.0)  # and tilt within 1 degree
+MAX_JOINT_STEP = 0.05        # rad or m between waypoints, in every joint
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlannerSettings:
+    """LazyPRM settings.
+
+    resolution_m: largest motion of any robot or held-object point between two checked
+        states of an edge, in metres.
+    max_step: largest change of any joint between two path waypoints (rad or m).
+    interp_step: constrained-interpolation step, joint-space norm (rad).
+    stray_factor: a projected step longer than `stray_factor * interp_step` is rejected.
+    tolerance: projection tolerance on |F| (metres, or the sine of the tilt).
+    max_newton: Newton iterations per projection.
+    k_neighbors: roadmap connections per new vertex.
+    max_edge: longest roadmap edge, joint-space norm (rad).
+    batch: samples added when the roadmap has no path (doubles, to 4096).
+    shortcut_rounds: shortcut attempts on a found path.
+    """
+
+    resolution_m: float = 0.01
+    max_step: float = MAX_JOINT_STEP
+    interp_step: float = 0.04
+    stray_factor: float = 2.0
+    tolerance: float = 1e-5
+    max_newton: int = 50
+    k_neighbors: int = 12
+    max_edge: float = 1.5
+    batch: int = 64
+    shortcut_rounds: int = 60
+
+    def __post_init__(self) -> None:
+        for name in ("resolution_m", "max_step", "interp_step", "stray_factor", "tolerance", "max_edge"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise InvalidArgumentError(name, "must be a positive finite number", value=v)
+        if self.max_step > MAX_JOINT_STEP:
+            raise InvalidArgumentError("max_step", f"must be <= {MAX_JOINT_STEP} (the path format's limit)",
+                                       value=self.max_step)
+        for name in ("max_newton", "k_neighbors", "batch"):
+            if int(getattr(self, name)) < 1:
+                raise InvalidArgumentError(name, "must be >= 1", value=getattr(self, name))
+        if self.shortcut_rounds < 0:
+            raise InvalidArgumentError("shortcut_rounds", "must be >= 0", value=self.shortcut_rounds)
+
+
+@dataclass(frozen=True, kw_only=True)
+class MotionStats:
+    """Counters of one query."""
+
+    planning_time_s: float = 0.0
+    collision_checks: int = 0
+    roadmap_nodes: int = 0
+    roadmap_edges: int = 0
+    samples: int = 0
+    projections_failed: int = 0
+    searches: int = 0
+    roadmap_reused: bool = False
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class MotionResult:
+    """Outcome of one motion query. `path` is (N, nq); empty unless solved."""
+
+    status: PathStatus
+    path: np.ndarray
+    stats: MotionStats
+    reason: str | None = None
+
+    @property
+    def solved(self) -> bool:
+        return self.status is PathStatus.SOLVED
+
+    def to_path_result(self, name: str, joint_names: Sequence[str]) -> PathResult:
+        """The `regrasp.path/1` document of this result."""
+        return PathResult(name=name, status=self.status, joint_names=tuple(joint_names), path=self.path,
+                          stats={k: v for k, v in asdict(self.stats).items()}, reason=self.reason)
+
+
+@dataclass(eq=False)
+class _Manifold:
+    checker: CollisionChecker
+    prm: _lazyprm.LazyPRM
+    constraint: ManifoldConstraint | UserConstraint
+    queries: int = 0
+
+
+class MotionPlanner:
+    """Plans single motions in a scene; one roadmap per manifold, reused across queries."""
+
+    def __init__(self, scene: Scene, settings: PlannerSettings = PlannerSettings()) -> None:
+        self.scene = scene
+        self.settings = settings
+        self.data = scene.make_data()
+        self._manifolds: dict[tuple, _Manifold] = {}
+
+    # ---------------------------------------------------------------- manifolds
+    def clear(self) -> None:
+        """Drop every roadmap."""
+        self._manifolds.clear()
+
+    @property
+    def manifold_count(self) -> int:
+        return len(self._manifolds)
+
+    def _manifold(self, key: tuple, constraint: ManifoldConstraint | UserConstraint, *, held: ObjectSpec | None,
+                  grasp: Transform | None, object_pose: Transform | None, situation: Situation,
+                  opening_m: float | None) -> tuple[_Manifold, bool]:
+        found = self._manifolds.get(key)
+        if found is not None:
+            return found, True
+        robot = self.scene.robot
+        checker = CollisionChecker(robot, self.scene.table, self.scene.obstacles, resolution_m=self.settings.resolution_m)
+        obj = held if held is not None else self.scene.object
+        if obj is not None:
+            checker.set_object(obj.parts, obj.name)
+            if held is not None and grasp is not None:
+                checker.attach_object(grasp)
+            elif object_pose is not None:
+                checker.place_object(object_pose)
+            else:
+                checker.remove_object()
+        checker.set_gripper_opening(opening_m)
+        checker.set_situation(situation)
+        prm = _lazyprm.LazyPRM(checker.world, robot.lower, robot.upper)
+        prm.configure(**asdict(self.settings))
+        if isinstance(constraint, ManifoldConstraint):
+            if constraint.kind is not ConstraintKind.NONE:
+                ee = robot.model.frames[robot.ee_frame_id]
+                T_body_object = np.asarray(ee.placement.homogeneous) @ robot.T_ee_grasp @ invert(constraint.grasp)
+                kind = _lazyprm.SLIDE if constraint.kind is ConstraintKind.SLIDE else _lazyprm.UPRIGHT
+                prm.set_constraint(kind, int(ee.parentJoint), T_body_object, constraint.z0, constraint.up_in_object)
+        else:
+            prm.set_constraint(_lazyprm.USER, user=constraint)
+        manifold = _Manifold(checker=checker, prm=prm, constraint=constraint)
+        self._manifolds[key] = manifold
+        return manifold, False
+
+    # ---------------------------------------------------------------- queries
+    def plan(self, start: Mapping[str, float] | Sequence[float], goal: Mapping[str, float] | Sequence[float], *,
+             constraint: ConstraintSpec | ManifoldConstraint | UserConstraint | None = None,
+             object_pose: Transform | None = None, situation: Situation | None = None,
+             gripper_opening_m: float | None = None, time_limit_s: float = 10.0, seed: int = 0) -> MotionResult:
+        """Plan from `start` to `goal` on one manifold.
+
+        constraint: None (free motion), a query's `ConstraintSpec` (object held in a grasp,
+            slide or upright, reference values taken at `start`), a `ManifoldConstraint`
+            with explicit reference values, or a `UserConstraint` written in Python.
+        object_pose: in free motion, where the scene's object rests (an obstacle); default
+            its start pose if the scene has an object.
+        situation: which contacts are allowed (default: FREE for free motion,
+            HOLDING_ON_TABLE for slide, HOLDING_LIFTED for upright).
+        gripper_opening_m: pad distance; default open in free motion, closed on the held
+            object's width while holding.
+        time_limit_s: wall-clock limit in seconds; `seed`: the random seed.
+        """
+        t0 = time.perf_counter()
+        robot = self.scene.robot
+        if not (isinstance(time_limit_s, (int, float)) and math.isfinite(time_limit_s) and time_limit_s > 0):
+            raise InvalidArgumentError("time_limit_s", "must be a positive number of seconds", value=time_limit_s)
+        if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
+            raise InvalidArgumentError("seed", "must be a non-negative integer", value=seed)
+        q0 = self.scene.joint_vector(start, "start")
+        q1 = self.scene.joint_vector(goal, "goal")
+        q0 = _snap_to_limits(q0, robot.lower, robot.upper)
+        q1 = _snap_to_limits(q1, robot.lower, robot.upper)
+
+        held, grasp = None, None
+        if isinstance(constraint, ConstraintSpec):
+            held = constraint.object
+            grasp = constraint.grasp
+            kind = ConstraintKind(constraint.type)
+            manifold_constraint: ManifoldConstraint | UserConstraint = ManifoldConstraint.at(kind, robot, self.data, q0, grasp)
+        elif constraint is None:
+            manifold_constraint = ManifoldConstraint.free()
+        else:
+            manifold_constraint = constraint
+            if isinstance(constraint, ManifoldConstraint) and constraint.kind is not ConstraintKind.NONE:
+                grasp = constraint.grasp
+        constrained = not (isinstance(manifold_constraint, ManifoldConstraint) and manifold_constraint.kind is ConstraintKind.NONE)
+        if situation is None:
+            if isinstance(manifold_constraint, ManifoldConstraint) and manifold_constraint.kind is ConstraintKind.SLIDE:
+                situation = Situation.HOLDING_ON_TABLE
+            elif constrained:
+                situation = Situation.HOLDING_LIFTED
+            else:
+                situation = Situation.FREE
+        if gripper_opening_m is None and held is not None and grasp is not None:
+            gripper_opening_m = object_width_along(held.parts, grasp)
+            if robot.gripper is not None:
+                gripper_opening_m = min(gripper_opening_m, robot.gripper.max_opening_m)
+        if object_pose is None and held is None and self.scene.object is not None:
+            object_pose = self.scene.object.start
+
+        key = (_constraint_key(manifold_constraint), id(held), _array_key(grasp) if held is not None else None,
+               _array_key(object_pose) if held is None else None, situation.value,
+               None if gripper_opening_m is None else round(float(gripper_opening_m), 6))
+        manifold, reused = self._manifold(key, manifold_constraint, held=held, grasp=grasp, object_pose=object_pose,
+                                          situation=situation, opening_m=gripper_opening_m)
+
+        problem = self._endpoint_problem(manifold, q0, "start")
+        if problem:
+            return self._early(PathStatus.INVALID_START, problem, t0)
+        problem = self._endpoint_problem(manifold, q1, "goal")
+        if problem:
+            return self._early(PathStatus.INVALID_GOAL, problem, t0)
+
+        remaining = time_limit_s - (time.perf_counter() - t0)
+        if remaining <= 0:
+            return self._early(PathStatus.TIMEOUT, "time limit reached before planning", t0)
+        status, path, stats = manifold.prm.plan(q0, q1, remaining, int(seed))
+        manifold.queries += 1
+        result_status = PathStatus(status)
+        reason = None
+        if result_status is PathStatus.TIMEOUT:
+            reason = f"no path found within {time_limit_s:g} s ({stats['roadmap_nodes']} roadmap nodes)"
+        elif result_status is not PathStatus.SOLVED:
+            reason = f"{status} (collision)"
+        log.debug("motion query on manifold %s: %s in %.3f s, %d nodes%s", key[0][0], status, stats["planning_time_s"],
+                  stats["roadmap_nodes"], " (roadmap reused)" if reused else "")
+        return MotionResult(
+            status=result_status, path=path if result_status is PathStatus.SOLVED else np.zeros((0, robot.nq)),
+            stats=MotionStats(planning_time_s=time.perf_counter() - t0, collision_checks=stats["collision_checks"],
+                              roadmap_nodes=stats["roadmap_nodes"], roadmap_edges=stats["roadmap_edges"],
+                              samples=stats["samples"], projections_failed=stats["projections_failed"],
+                              searches=stats["searches"], roadmap_reused=reused and manifold.queries > 1),
+            reason=reason)
+
+    def _endpoint_problem(self, manifold: _Manifold, q: np.ndarray, name: str) -> str | None:
+        robot = self.scene.robot
+        try:
+            robot.check_vector(q, name)
+        except InvalidArgumentError as exc:
+            return str(exc)
+        c = manifold.constraint
+        if isinstance(c, ManifoldConstraint):
+            height, tilt = c.deviation(robot, self.data, q)
+            if height > START_TOLERANCE_M or tilt > START_TOLERANCE_RAD:
+                return (f"{name} is off the {c.kind.value} manifold: height error {height * 1000:.2f} mm "
+                        f"(limit {START_TOLERANCE_M * 1000:g}), tilt error {tilt:.2e} rad (limit {START_TOLERANCE_RAD:g})")
+        else:
+            r = manifold.prm.residual(q)
+            if r > START_TOLERANCE_M:
+                return f"{name} is off the user constraint: |F| = {r:.3g} (limit {START_TOLERANCE_M:g})"
+        contacts = manifold.checker.contacts(q)
+        if contacts:
+            pairs = ", ".join(f"{k.first}/{k.second}" for k in contacts[:4])
+            return f"{name} is in collision: {pairs}"
+        return None
+
+    def _early(self, status: PathStatus, reason: str, t0: float) -> MotionResult:
+        return MotionResult(status=status, path=np.zeros((0, self.scene.robot.nq)),
+                            stats=MotionStats(planning_time_s=time.perf_counter() - t0), reason=reason)
+
+
+def _snap_to_limits(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, slack: float = 1e-5) -> np.ndarray:
+    """Values within `slack` outside a limit (files round ±π to 3.1415927) are put on it."""
+    out = q.copy()
+    near = (q < lower) & (q >= lower - slack) | (q > upper) & (q <= upper + slack)
+    out[near] = np.clip(q[near], lower[near], upper[near])
+    return out
+
+
+def _array_key(a: np.ndarray | None) -> tuple | None:
+    return None if a is None else tuple(np.round(np.asarray(a, dtype=float), 6).ravel())
+
+
+def _constraint_key(c: ManifoldConstraint | UserConstraint) -> tuple:
+    return c.key() if isinstance(c, ManifoldConstraint) else ("user", id(c))
+
+
+def check_path(scene: Scene, path: np.ndarray, *, constraint: ManifoldConstraint | None = None,
+               checker: CollisionChecker | None = None, max_step: float = MAX_JOINT_STEP) -> list[str]:
+    """Violations of the path rules (FORMATS.md), found independently of the planner.
+
+    Waypoints at most `max_step` apart in every joint, within the joint limits,
+    collision-free including the motion between waypoints (with `checker` as set up for
+    the situation), and on the constraint within 2 mm / 1° at every waypoint, measured
+    with Pinocchio rather than the compiled core.
+    """
+    path = np.asarray(path, dtype=float)
+    robot = scene.robot
+    problems: list[str] = []
+    if path.ndim != 2 or path.shape[1] != robot.nq or len(path) == 0:
+        return [f"path must be (N>=1, {robot.nq}), got {path.shape}"]
+    steps = np.abs(np.diff(path, axis=0))
+    if steps.size and steps.max() > max_step + 1e-9:
+        i = int(np.argmax(steps.max(axis=1)))
+        problems.append(f"waypoints {i} and {i + 1} are {steps[i].max():.4f} apart (limit {max_step})")
+    bad = np.flatnonzero(np.any((path < robot.lower - 1e-9) | (path > robot.upper + 1e-9), axis=1))
+    if bad.size:
+        problems.append(f"waypoint {int(bad[0])} is outside the joint limits")
+    data = scene.make_data()
+    if constraint is not None and constraint.kind is not ConstraintKind.NONE:
+        for i, q in enumerate(path):
+            height, tilt = constraint.deviation(robot, data, q)
+            if height > PATH_TOLERANCE_M or tilt > PATH_TOLERANCE_RAD:
+                problems.append(f"waypoint {i} is off the {constraint.kind.value} manifold: "
+                                f"{height * 1000:.2f} mm, {math.degrees(tilt):.2f} deg")
+                break
+    if checker is not None and not checker.is_path_valid(path):
+        for i, q in enumerate(path):
+            if not checker.is_valid(q):
+                problems.append(f"waypoint {i} is in collision: {checker.contacts(q)[:3]}")
+                break
+        else:
+            problems.append("the motion between two waypoints is in collision")
+    return problems
+
+
+def result_dict(result: MotionResult) -> dict[str, Any]:
+    """Stats of a result as plain JSON values."""
+    return {k: v for k, v in asdict(result.stats).items()}
