@@ -1,0 +1,122 @@
+"""Command line: `regrasp inspect SCENE`, `regrasp motion QUERY -o PATH`.
+
+Only this module prints; the library logs. `-q` silences progress, `-v` shows debug logs.
+Exit codes: 0 success, 1 the problem has no answer (unsolved query), 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .errors import RegraspError
+
+
+def _inspect(args: argparse.Namespace) -> int:
+    from .io import load_query, load_scene  # noqa: PLC0415
+    from .scene import Scene  # noqa: PLC0415
+
+    from .data import resolve_scene  # noqa: PLC0415
+
+    path = resolve_scene(args.file)
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        doc = {}
+    is_query = isinstance(doc, dict) and doc.get("format") == "regrasp.query/1"
+    if is_query:
+        query = load_query(path)
+        scene = Scene.from_query(query)
+    else:
+        scene = Scene.from_spec(load_scene(path))
+    robot = scene.robot
+    summary: dict = {
+        "name": scene.name,
+        "kind": "query" if is_query else "scene",
+        "robot": {"name": robot.name, "planning_joints": list(robot.planning_joints),
+                  "lower": robot.lower.round(5).tolist(), "upper": robot.upper.round(5).tolist(),
+                  "end_effector": robot.end_effector, "collision_geometries": len(robot.collision_model.geometryObjects),
+                  "self_collision_pairs": len(robot.self_collision_pairs),
+                  "gripper_max_opening_m": None if robot.gripper is None else round(robot.gripper.max_opening_m, 5)},
+        "table": None if scene.table is None else {"size": list(scene.table.size), "top_height_m": round(scene.table.top_height, 5)},
+        "obstacles": [{"name": o.name, "shape": type(o.shape).__name__.lower()} for o in scene.obstacles],
+    }
+    if scene.object is not None:
+        obj = scene.object
+        summary["object"] = {"name": obj.name, "parts": len(obj.parts), "mass_kg": round(obj.mass, 6),
+                             "friction": obj.friction}
+    problems = scene.check_q_init()
+    summary["q_init"] = {"values": np.round(scene.q_init, 6).tolist(), "valid": not problems, "problems": problems}
+    if args.json:
+        print(json.dumps(summary, indent=1))
+    else:
+        print(f"{summary['kind']} {scene.name}: robot {robot.name}, {robot.nq} planning joints")
+        for name, lo, hi in zip(robot.planning_joints, robot.lower, robot.upper):
+            print(f"  {name:24s} [{lo:+.4f}, {hi:+.4f}]")
+        if scene.table is not None:
+            print(f"table: {scene.table.size} m, top at {scene.table.top_height:.3f} m")
+        print(f"obstacles: {len(scene.obstacles)}" + "".join(f"\n  {o['name']} ({o['shape']})" for o in summary["obstacles"]))
+        if scene.object is not None:
+            o = summary["object"]
+            print(f"object: {o['name']}, {o['parts']} part(s), {o['mass_kg']} kg, friction {o['friction']}")
+        print("q_init: " + ("valid (within limits, collision-free)" if not problems else "INVALID: " + "; ".join(problems)))
+    return 0 if not problems else 1
+
+
+def _motion(args: argparse.Namespace) -> int:
+    from .io import load_query, write_path  # noqa: PLC0415
+    from .motion import MotionPlanner  # noqa: PLC0415
+    from .scene import Scene  # noqa: PLC0415
+
+    query = load_query(args.query)
+    scene = Scene.from_query(query)
+    planner = MotionPlanner(scene)
+    time_limit = args.time_limit if args.time_limit is not None else query.time_limit_s
+    seed = args.seed if args.seed is not None else query.seed
+    result = planner.plan(query.start, query.goal, constraint=query.constraint,
+                          gripper_opening_m=query.gripper_opening, time_limit_s=time_limit, seed=seed)
+    out = result.to_path_result(query.name, scene.robot.planning_joints)
+    write_path(out, args.output)
+    if not args.quiet:
+        print(f"{query.name}: {result.status.value} in {result.stats.planning_time_s:.3f} s, "
+              f"{len(result.path)} waypoints" + (f" ({result.reason})" if result.reason else ""))
+    return 0 if result.solved else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="regrasp", description="Multi-modal regrasp planning for stable manipulation.")
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("inspect", help="summarise a scene or query file and check its q_init")
+    p.add_argument("file", help="a regrasp.scene/1 or regrasp.query/1 file, or a built-in scene name (demo)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(run=_inspect)
+    p = sub.add_parser("motion", help="answer a regrasp.query/1 file with a regrasp.path/1 file")
+    p.add_argument("query")
+    p.add_argument("-o", "--output", required=True)
+    p.add_argument("--time-limit", type=float, default=None, help="seconds (default: the query's)")
+    p.add_argument("--seed", type=int, default=None, help="random seed (default: the query's)")
+    p.set_defaults(run=_motion)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if args.verbose else (logging.WARNING if args.quiet else logging.INFO),
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return int(args.run(args))
+    except RegraspError as exc:
+        print(f"regrasp {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
