@@ -299,6 +299,9 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
         double max_edge
         int batch
         int shortcut_rounds
+        double tree_range
+        double tree_range_constrained
+        int tree_rounds
 
     cdef cppclass PlanStats:
         long long collision_checks
@@ -392,19 +395,22 @@ cdef class LazyPRM:
             del self.core
 
     def configure(self, *, double resolution_m, double max_step, double interp_step, double stray_factor,
-                  double tolerance, int max_newton, int k_neighbors, double max_edge, int batch, int shortcut_rounds):
+                  double tolerance, int max_newton, int k_neighbors, double max_edge, int batch, int shortcut_rounds,
+                  double tree_range, double tree_range_constrained, int tree_rounds):
         """Set every planner setting (validated in `regrasp.motion.PlannerSettings`)."""
         vals = dict(resolution_m=resolution_m, max_step=max_step, interp_step=interp_step, stray_factor=stray_factor,
-                    tolerance=tolerance, max_edge=max_edge)
+                    tolerance=tolerance, max_edge=max_edge, tree_range=tree_range,
+                    tree_range_constrained=tree_range_constrained)
         for k, v in vals.items():
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{k} must be a positive finite number, got {v}")
-        if max_newton < 1 or k_neighbors < 1 or batch < 1 or shortcut_rounds < 0:
-            raise ValueError("max_newton, k_neighbors, batch >= 1 and shortcut_rounds >= 0 required")
+        if max_newton < 1 or k_neighbors < 1 or batch < 1 or shortcut_rounds < 0 or tree_rounds < 1:
+            raise ValueError("max_newton, k_neighbors, batch, tree_rounds >= 1 and shortcut_rounds >= 0 required")
         s = &self.core.settings
         s.resolution_m, s.max_step, s.interp_step, s.stray_factor = resolution_m, max_step, interp_step, stray_factor
         s.tolerance, s.max_newton, s.k_neighbors, s.max_edge = tolerance, max_newton, k_neighbors, max_edge
         s.batch, s.shortcut_rounds = batch, shortcut_rounds
+        s.tree_range, s.tree_range_constrained, s.tree_rounds = tree_range, tree_range_constrained, tree_rounds
 
     def set_constraint(self, int kind, int body=0, T_body_object=None, double z0=0.0, up_in_object=(0.0, 0.0, 1.0),
                        user=None):

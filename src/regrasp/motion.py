@@ -51,6 +51,9 @@ class PlannerSettings:
     max_edge: longest roadmap edge, joint-space norm (rad).
     batch: samples added when the roadmap has no path (doubles, to 4096).
     shortcut_rounds: shortcut attempts on a found path.
+    tree_range: longest tree extension in free space, joint-space norm (rad).
+    tree_range_constrained: longest tree extension on a manifold (rad).
+    tree_rounds: tree extensions per round before the roadmap is densified.
     """
 
     resolution_m: float = 0.01
@@ -63,16 +66,20 @@ class PlannerSettings:
     max_edge: float = 1.5
     batch: int = 64
     shortcut_rounds: int = 60
+    tree_range: float = 2.5
+    tree_range_constrained: float = 0.6
+    tree_rounds: int = 256
 
     def __post_init__(self) -> None:
-        for name in ("resolution_m", "max_step", "interp_step", "stray_factor", "tolerance", "max_edge"):
+        for name in ("resolution_m", "max_step", "interp_step", "stray_factor", "tolerance", "max_edge", "tree_range",
+                     "tree_range_constrained"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InvalidArgumentError(name, "must be a positive finite number", value=v)
         if self.max_step > MAX_JOINT_STEP:
             raise InvalidArgumentError("max_step", f"must be <= {MAX_JOINT_STEP} (the path format's limit)",
                                        value=self.max_step)
-        for name in ("max_newton", "k_neighbors", "batch"):
+        for name in ("max_newton", "k_neighbors", "batch", "tree_rounds"):
             if int(getattr(self, name)) < 1:
                 raise InvalidArgumentError(name, "must be >= 1", value=getattr(self, name))
         if self.shortcut_rounds < 0:

@@ -84,6 +84,9 @@ struct PlannerSettings {
   double max_edge = 1.5;             // longest roadmap edge (joint-space norm)
   int batch = 64;                    // samples added when the roadmap has no path
   int shortcut_rounds = 60;          // shortcut attempts on a found path
+  double tree_range = 2.5;           // longest tree extension in free space (joint-space norm)
+  double tree_range_constrained = 0.6;  // longest tree extension on a manifold
+  int tree_rounds = 256;             // tree extensions per round before the roadmap grows
 };
 
 struct PlanStats {
@@ -448,6 +451,119 @@ class LazyPRM {
     }
   }
 
+
+  // ---------------------------------------------------------------- trees
+  // Bidirectional tree growth (RRT-Connect) between the query's ends. Tree vertices and
+  // edges are roadmap vertices and validated edges, so what one query grows the next reuses.
+  struct Tree {
+    std::vector<int> nodes;
+    std::unordered_map<int, int> parent;
+  };
+
+  int add_valid_edge(int a, int b, const std::vector<double>& interior_from_a) {
+    EdgeData e;
+    e.a = std::min(a, b);
+    e.b = std::max(a, b);
+    e.state = VALID;
+    if (a == e.a) {
+      e.path = interior_from_a;
+    } else {
+      const int inner = (int)interior_from_a.size() / nq;
+      for (int k = inner - 1; k >= 0; --k)
+        e.path.insert(e.path.end(), interior_from_a.begin() + (size_t)k * nq, interior_from_a.begin() + (size_t)(k + 1) * nq);
+    }
+    edges.push_back(std::move(e));
+    const int id = (int)edges.size() - 1;
+    const double c = dist(vertex(a), vertex(b));
+    adj[a].push_back(Edge{b, c, id});
+    adj[b].push_back(Edge{a, c, id});
+    return id;
+  }
+
+  int nearest_in(const Tree& t, const double* q) const {
+    int best = -1;
+    double bd = std::numeric_limits<double>::infinity();
+    for (int v : t.nodes) {
+      const double d = dist(vertex(v), q);
+      if (d < bd) { bd = d; best = v; }
+    }
+    return best;
+  }
+
+  // One step from the tree's nearest vertex toward `target`; returns the new vertex, or
+  // the vertex at `target` when reached (reached = true), or -1 when blocked.
+  int extend(Tree& t, const double* target, bool& reached, const std::chrono::steady_clock::time_point& deadline) {
+    reached = false;
+    const int near = nearest_in(t, target);
+    if (near < 0) return -1;
+    const double range = constraint.dim() == 0 ? settings.tree_range : settings.tree_range_constrained;
+    const double d = dist(vertex(near), target);
+    std::vector<double> q(target, target + nq);
+    if (d > range) {
+      for (int i = 0; i < nq; ++i) q[i] = vertex(near)[i] + (target[i] - vertex(near)[i]) * (range / d);
+      if (!project(q.data())) return -1;
+    } else {
+      reached = true;
+    }
+    if (dist(vertex(near), q.data()) < 1e-9) return -1;
+    std::vector<double> buf;
+    if (!world->valid(q.data())) return -1;
+    if (!steer(vertex(near), q.data(), buf, deadline)) return -1;
+    const int v = add_vertex(q.data(), VALID, false);
+    buf.resize(buf.size() - nq);  // interior only
+    add_valid_edge(near, v, buf);
+    t.nodes.push_back(v);
+    t.parent[v] = near;
+    return v;
+  }
+
+  // Grow both trees for `rounds` extensions; on meeting, fill `route` (s ... g).
+  bool grow_trees(Tree& ta, Tree& tb, int s, int g, int rounds, const std::chrono::steady_clock::time_point& deadline,
+                  PlanStats& st, std::vector<int>& route) {
+    std::vector<double> q;
+    Tree* a = &ta;
+    Tree* b = &tb;
+    for (int r = 0; r < rounds; ++r) {
+      if ((r & 3) == 0 && std::chrono::steady_clock::now() > deadline) return false;
+      ++st.samples;
+      if (!sample(q)) { ++st.projections_failed; std::swap(a, b); continue; }
+      bool reached = false;
+      const int v = extend(*a, q.data(), reached, deadline);
+      if (v >= 0) {
+        // connect the other tree toward the new vertex as far as it goes
+        bool met = false;
+        int last = -1;
+        for (int guard = 0; guard < 64; ++guard) {
+          bool hit = false;
+          const int w = extend(*b, vertex(v), hit, deadline);
+          if (w < 0) break;
+          last = w;
+          if (hit) { met = true; break; }
+        }
+        if (met) {
+          // `last` sits exactly on v's configuration: splice the two trees there
+          const Tree& from_s = (a == &ta) ? *a : *b;
+          const Tree& from_g = (a == &ta) ? *b : *a;
+          const int meet_s = (a == &ta) ? v : last;
+          const int meet_g = (a == &ta) ? last : v;
+          std::vector<int> left, right;
+          for (int x = meet_s; x != s; x = from_s.parent.at(x)) left.push_back(x);
+          left.push_back(s);
+          std::reverse(left.begin(), left.end());
+          for (int x = meet_g; x != g; x = from_g.parent.at(x)) right.push_back(x);
+          right.push_back(g);
+          // meet_s and meet_g are the same configuration: join them with a zero-length edge
+          add_valid_edge(meet_s, meet_g, {});
+          route = left;
+          route.insert(route.end(), right.begin(), right.end());
+          return true;
+        }
+      }
+      std::swap(a, b);
+    }
+    return false;
+  }
+
   // ---------------------------------------------------------------- query
   int plan(const double* start, const double* goal, double time_limit_s, unsigned long long seed,
            std::vector<double>& path, PlanStats& st) {
@@ -481,27 +597,39 @@ class LazyPRM {
         return finish(STATUS_SOLVED);
       }
     }
-    if (num_vertices() < 2 * settings.batch) {
-      grow(2 * settings.batch, deadline, st);
-      connect(s);
-      connect(g);
-    }
     std::vector<int> route;
+    Tree ts, tg;
+    ts.nodes.push_back(s);
+    tg.nodes.push_back(g);
+    auto emit = [&](const std::vector<int>& r) {
+      path.assign(start, start + nq);
+      for (size_t k = 0; k + 1 < r.size(); ++k) append_edge(r[k], r[k + 1], path);
+      // drop repeated waypoints (where the two trees met)
+      std::vector<double> unique(path.begin(), path.begin() + nq);
+      for (size_t k = 1; k < path.size() / nq; ++k)
+        if (dist(&path[k * nq], &unique[unique.size() - nq]) > 1e-12)
+          unique.insert(unique.end(), path.begin() + k * nq, path.begin() + (k + 1) * nq);
+      path.swap(unique);
+      shortcut(path, deadline);
+    };
     int batch = settings.batch;
     while (std::chrono::steady_clock::now() < deadline) {
-      ++st.searches;
-      if (astar(s, g, route)) {
-        if (validate(route, deadline)) {
-          path.assign(start, start + nq);
-          for (size_t k = 0; k + 1 < route.size(); ++k) append_edge(route[k], route[k + 1], path);
-          shortcut(path, deadline);
-          return finish(STATUS_SOLVED);
-        }
-        continue;
+      // 1. the roadmap (what earlier queries left), searched lazily
+      bool blocked = false;
+      while (!blocked && std::chrono::steady_clock::now() < deadline) {
+        ++st.searches;
+        if (!astar(s, g, route)) { blocked = true; break; }
+        if (validate(route, deadline)) { emit(route); return finish(STATUS_SOLVED); }
       }
+      // 2. grow trees from both ends into the roadmap
+      if (grow_trees(ts, tg, s, g, settings.tree_rounds, deadline, st, route)) {
+        emit(route);
+        return finish(STATUS_SOLVED);
+      }
+      // 3. densify the roadmap, and link the trees into it
       grow(batch, deadline, st);
-      connect(s);  // the query's ends were inserted into a sparser roadmap
-      connect(g);
+      for (int v : ts.nodes) connect(v);
+      for (int v : tg.nodes) connect(v);
       batch = std::min(batch * 2, 4096);
     }
     return finish(STATUS_TIMEOUT);
