@@ -6,6 +6,7 @@ value is (a JSON pointer for files, an argument name for calls) and what was all
 
 from __future__ import annotations
 
+import reprlib
 from typing import Any
 
 
@@ -13,8 +14,22 @@ class RegraspError(Exception):
     """Base of every error regrasp raises on purpose."""
 
 
+def _brief_repr() -> reprlib.Repr:
+    """A repr that stays short and shallow: bad input may be a huge or deeply nested value."""
+    r = reprlib.Repr()
+    r.maxlevel, r.maxlist, r.maxtuple, r.maxdict = 3, 8, 8, 6
+    r.maxstring, r.maxother = 60, 60
+    return r
+
+
+_BRIEF = _brief_repr()
+
+
 def _short(value: Any, limit: int = 80) -> str:
-    text = repr(value)
+    try:
+        text = _BRIEF.repr(value)
+    except (ValueError, RecursionError):  # e.g. an int past Python's digit limit
+        text = f"<{type(value).__name__}>"
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 

@@ -30,14 +30,16 @@ def rpy_to_matrix(rpy: Sequence[float]) -> np.ndarray:
 
 
 def matrix_to_rpy(rot: np.ndarray) -> np.ndarray:
-    """URDF roll-pitch-yaw of a rotation matrix; at pitch = ±π/2 roll is set to 0."""
+    """URDF roll-pitch-yaw of a rotation matrix; at pitch = ±π/2 roll is set to 0.
+
+    Pitch comes from ``atan2(sin, cos)``, not ``asin``: near ±π/2 `asin` loses half the
+    digits, and a pose written as rpy must read back as the same matrix (to ~1e-15).
+    """
     rot = np.asarray(rot, dtype=float)
-    sp = -rot[2, 0]
-    if abs(sp) >= 1.0 - 1e-12:
-        pitch = math.copysign(math.pi / 2, sp)
-        yaw = math.atan2(-rot[0, 1], rot[1, 1])
-        return np.array([0.0, pitch, yaw])
-    pitch = math.asin(max(-1.0, min(1.0, sp)))
+    cp = math.hypot(rot[0, 0], rot[1, 0])
+    pitch = math.atan2(-rot[2, 0], cp)
+    if cp < 1e-12:  # gimbal lock: only roll - yaw (or roll + yaw) is defined
+        return np.array([0.0, pitch, math.atan2(-rot[0, 1], rot[1, 1])])
     roll = math.atan2(rot[2, 1], rot[2, 2])
     yaw = math.atan2(rot[1, 0], rot[0, 0])
     return np.array([roll, pitch, yaw])
