@@ -1,0 +1,760 @@
+"""Scene and query files in, plan and path files out (FORMATS.md, version 1).
+
+Validation happens here, once, at entry: a document either becomes a typed, immutable
+spec (`regrasp.specs`) or raises `SceneError` naming the JSON pointer of the bad field,
+what was found there and what is allowed. Nothing else escapes a reader, so a user never
+sees a traceback from deep inside the planner.
+
+Conventions the readers keep:
+
+* Fields this version does not know are ignored: a format grows by adding fields.
+* An optional field given as ``null`` counts as left out; a required one is an error.
+* Relative file paths are resolved against the document's directory (``base_dir``;
+  the current directory when parsing a dict without one) and must exist.
+* Writing is deterministic: the same plan gives the same bytes (no timestamps, fixed
+  key order, shortest round-trip floats), one waypoint per line.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import numbers
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, NoReturn, TypeVar
+
+import numpy as np
+
+from ._frozen import FrozenMap, readonly, thaw_json
+from .errors import InvalidArgumentError, SceneError
+from .geometry import Transform, make_transform, matrix_to_rpy, pose_to_dict, quat_to_matrix, rpy_to_matrix
+from .specs import (
+    Box,
+    ConstraintSpec,
+    Cylinder,
+    GripperSpec,
+    JointValues,
+    Mesh,
+    Obstacle,
+    ObjectSpec,
+    Part,
+    QuerySpec,
+    RobotSpec,
+    SceneSpec,
+    Shape,
+    Sphere,
+    TableSpec,
+)
+from .trajectory import ACTIONS, MODES, SEGMENT_FIELDS, PathResult, PathStatus, Plan, PlanStatus, Segment
+
+__all__ = [
+    "SCENE_FORMAT", "QUERY_FORMAT", "PLAN_FORMAT", "PATH_FORMAT", "BUILTIN_ROBOTS",
+    "load_scene", "parse_scene", "load_query", "parse_query",
+    "plan_to_dict", "write_plan", "read_plan", "parse_plan",
+    "path_to_dict", "write_path", "read_path", "parse_path", "to_json",
+]
+
+SCENE_FORMAT = "regrasp.scene/1"
+QUERY_FORMAT = "regrasp.query/1"
+PLAN_FORMAT = "regrasp.plan/1"
+PATH_FORMAT = "regrasp.path/1"
+
+BUILTIN_ROBOTS: tuple[str, ...] = ("fetch", "panda")
+"""Robot names that need no `urdf`; any other name must come with one."""
+
+SHAPES: tuple[str, ...] = ("box", "cylinder", "sphere", "mesh")
+MESH_SUFFIXES: tuple[str, ...] = (".stl", ".obj", ".ply")
+CONSTRAINT_TYPES: tuple[str, ...] = ("slide", "upright")
+
+REST_HEIGHT_TOL_M = 1e-3
+"""How far (m) a resting object's frame may be from the table-top height."""
+REST_TILT_TOL_RAD = 1e-3
+"""Largest roll or pitch (rad) of an object resting on the table."""
+TABLE_LEVEL_TOL_RAD = 1e-3
+"""Largest tilt (rad) of the table's top face: sliding and placing assume it level."""
+TABLE_EDGE_TOL_M = 1e-6
+"""Slack (m) for an object origin exactly on the table's edge."""
+MAX_GRIPPER_OPENING_M = 0.2
+DEFAULT_TIME_LIMIT_S = 10.0
+
+T = TypeVar("T")
+S = TypeVar("S", SceneSpec, QuerySpec)
+
+
+# --------------------------------------------------------------------------- reader
+
+
+def _escape(key: str | int) -> str:
+    """One JSON-pointer reference token (RFC 6901)."""
+    return str(key).replace("~", "~0").replace("/", "~1")
+
+
+def _kind(value: Any) -> str:
+    """The JSON name of a value's type, for messages."""
+    if value is None:
+        return "null"
+    if isinstance(value, (bool, np.bool_)):
+        return "a boolean"
+    if isinstance(value, numbers.Number):
+        return "a number"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, (list, tuple)):
+        return "an array"
+    if isinstance(value, Mapping):
+        return "an object"
+    return type(value).__name__
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _bounds_text(gt: float | None = None, ge: float | None = None, le: float | None = None) -> str:
+    limits = [f"{op} {v:g}" for op, v in ((">", gt), (">=", ge), ("<=", le)) if v is not None]
+    return "a finite number" + (" " + " and ".join(limits) if limits else "")
+
+
+class _Reader:
+    """A value inside a document and its JSON pointer, so every check can say where it failed.
+
+    Methods either return the value in its typed form or raise `SceneError` at this
+    pointer (or a child's, for a missing field).
+    """
+
+    __slots__ = ("value", "pointer", "source")
+
+    def __init__(self, value: Any, pointer: str = "", source: str | None = None) -> None:
+        self.value = value
+        self.pointer = pointer
+        self.source = source
+
+    # -- failing
+
+    def fail(self, message: str, *, allowed: str | None = None) -> NoReturn:
+        raise SceneError(self.pointer or "/", message, value=self.value, allowed=allowed, source=self.source)
+
+    def wrong_type(self, allowed: str) -> NoReturn:
+        self.fail(f"wrong type ({_kind(self.value)})", allowed=allowed)
+
+    def missing(self, key: str, allowed: str | None = None) -> NoReturn:
+        raise SceneError(f"{self.pointer}/{_escape(key)}", "missing required field", allowed=allowed,
+                         source=self.source)
+
+    # -- structure
+
+    def child(self, key: str | int) -> _Reader:
+        return _Reader(self.value[key], f"{self.pointer}/{_escape(key)}", self.source)
+
+    def obj(self) -> _Reader:
+        if not isinstance(self.value, Mapping):
+            self.wrong_type("an object")
+        return self
+
+    def has(self, key: str) -> bool:
+        """Whether an object gives `key` (a ``null`` counts as not given)."""
+        return isinstance(self.value, Mapping) and self.value.get(key) is not None
+
+    def req(self, key: str, allowed: str | None = None) -> _Reader:
+        self.obj()
+        if key not in self.value:
+            self.missing(key, allowed)
+        return self.child(key)
+
+    def opt(self, key: str) -> _Reader | None:
+        self.obj()
+        return self.child(key) if self.has(key) else None
+
+    def get(self, key: str, read: Callable[[_Reader], T], default: T) -> T:
+        """`read` of an optional field, or `default` when it is left out."""
+        child = self.opt(key)
+        return default if child is None else read(child)
+
+    def items(self) -> list[_Reader]:
+        if not isinstance(self.value, (list, tuple)):
+            self.wrong_type("an array")
+        return [self.child(i) for i in range(len(self.value))]
+
+    def entries(self) -> list[tuple[str, _Reader]]:
+        self.obj()
+        for key in self.value:
+            if not isinstance(key, str):
+                self.fail("object keys must be strings", allowed="string keys")
+        return [(key, self.child(key)) for key in self.value]
+
+    # -- scalars
+
+    def number(self, *, gt: float | None = None, ge: float | None = None, le: float | None = None) -> float:
+        allowed = _bounds_text(gt, ge, le)
+        if not _is_number(self.value):
+            self.wrong_type(allowed)
+        try:
+            x = float(self.value)
+        except OverflowError:
+            x = math.inf
+        if not math.isfinite(x):
+            self.fail("not a finite number", allowed=allowed)
+        if (gt is not None and not x > gt) or (ge is not None and not x >= ge) or (le is not None and not x <= le):
+            self.fail("out of range", allowed=allowed)
+        return x
+
+    def integer(self, *, ge: int | None = None) -> int:
+        allowed = "an integer" + ("" if ge is None else f" >= {ge}")
+        if not isinstance(self.value, numbers.Integral) or isinstance(self.value, (bool, np.bool_)):
+            self.wrong_type(allowed)
+        if ge is not None and self.value < ge:
+            self.fail("out of range", allowed=allowed)
+        return int(self.value)
+
+    def boolean(self) -> bool:
+        if not isinstance(self.value, bool):
+            self.wrong_type("true or false")
+        return self.value
+
+    def string(self, *, choices: tuple[str, ...] | None = None, allowed: str | None = None,
+               empty_ok: bool = False) -> str:
+        """A string (non-empty unless `empty_ok`), one of `choices` if given."""
+        if not isinstance(self.value, str):
+            self.wrong_type(allowed or "a string")
+        if choices is not None and self.value not in choices:
+            self.fail("unknown value", allowed=allowed or ", ".join(choices))
+        if not self.value and not empty_ok:
+            self.fail("empty string", allowed=allowed or "a non-empty string")
+        return self.value
+
+    def format_tag(self, expected: str) -> None:
+        if not (isinstance(self.value, str) and self.value == expected):
+            self.fail("unknown format", allowed=f'"{expected}"')
+
+    # -- composites
+
+    def vector(self, n: int, **bounds: float) -> tuple[float, ...]:
+        items = self.items()
+        if len(items) != n:
+            self.fail(f"expected {n} numbers, got {len(items)}", allowed=f"{n} x {_bounds_text(**bounds)}")
+        return tuple(item.number(**bounds) for item in items)
+
+    def quaternion(self) -> tuple[float, ...]:
+        """``[x, y, z, w]``, scaled so its largest entry is 1 (any non-zero norm will do)."""
+        q = self.vector(4)
+        scale = max(abs(c) for c in q)
+        if scale == 0.0:
+            self.fail("zero quaternion", allowed="[x, y, z, w] with a non-zero norm")
+        return tuple(c / scale for c in q)
+
+    def rotation_key(self) -> str:
+        return "rpy" if self.has("rpy") else "quat"
+
+    def pose(self) -> Transform:
+        """``{"xyz", "rpy"}`` or ``{"xyz", "quat"}`` as a read-only 4x4 transform."""
+        self.obj()
+        if self.has("rpy") == self.has("quat"):
+            self.fail("a pose gives exactly one of rpy and quat",
+                      allowed='"xyz": [x, y, z] and one of "rpy": [roll, pitch, yaw] or "quat": [x, y, z, w]')
+        xyz = self.req("xyz").vector(3)
+        if self.has("rpy"):
+            rot = rpy_to_matrix(self.child("rpy").vector(3))
+        else:
+            rot = quat_to_matrix(self.child("quat").quaternion())
+        return readonly(make_transform(xyz, rot))
+
+    def names(self) -> tuple[str, ...]:
+        """A non-empty list of unique, non-empty strings (joint names)."""
+        items = self.items()
+        if not items:
+            self.fail("empty list", allowed="at least one name")
+        seen: dict[str, int] = {}
+        for i, item in enumerate(items):
+            name = item.string()
+            if name in seen:
+                item.fail(f"duplicate name (first at {self.pointer}/{seen[name]})", allowed="unique names")
+            seen[name] = i
+        return tuple(seen)
+
+    def waypoints(self, width: int, *, min_rows: int = 0) -> np.ndarray:
+        """An (N, width) read-only array of finite numbers.
+
+        One numpy pass for the usual all-float file; a per-number pass only when that
+        fails, to name the bad value's pointer.
+        """
+        rows = self.items()
+        if len(rows) < min_rows:
+            self.fail(f"expected at least {min_rows} waypoint(s)", allowed=f"a list of {width}-vectors")
+        fast = _plain_matrix(self.value, width)
+        if fast is not None:
+            return readonly(fast)
+        return readonly(np.array([row.vector(width) for row in rows], dtype=float).reshape(len(rows), width))
+
+    def json_data(self) -> Any:
+        """Free-form JSON (stats, extra fields): any structure, but numbers must be finite."""
+        try:
+            return _json_data(self)
+        except RecursionError:
+            self.fail("nested too deeply")
+
+
+def _plain_matrix(rows: Any, width: int) -> np.ndarray | None:
+    """`rows` as an array if it is a list of `width`-lists of plain finite numbers, else None."""
+    plain = (float, int)
+    if not all(type(row) is list and len(row) == width and all(type(x) in plain for x in row) for row in rows):
+        return None
+    try:
+        arr = np.array(rows, dtype=float).reshape(len(rows), width)
+    except OverflowError:
+        return None
+    return arr if np.isfinite(arr).all() else None
+
+
+def _json_data(r: _Reader) -> Any:
+    v = r.value
+    if v is None or isinstance(v, (bool, str)):
+        return v
+    if isinstance(v, numbers.Integral) and not isinstance(v, np.bool_):
+        return int(v)  # JSON integers have no range limit
+    if _is_number(v):
+        return r.number()
+    if isinstance(v, (list, tuple)):
+        return [_json_data(item) for item in r.items()]
+    if isinstance(v, Mapping):
+        return {key: _json_data(item) for key, item in r.entries()}
+    r.wrong_type("JSON data")
+
+
+def _build(r: _Reader, make: Callable[..., T], **fields: Any) -> T:
+    """Construct a result type; its own checks, should one catch what the reader did not,
+    still surface as a `SceneError` at this pointer."""
+    try:
+        return make(**fields)
+    except InvalidArgumentError as exc:
+        r.fail(str(exc))
+
+
+# --------------------------------------------------------------------------- files
+
+
+def _resolve(r: _Reader, base_dir: Path | None, *, directory: bool = False,
+             suffixes: tuple[str, ...] | None = None) -> Path:
+    """A path field, resolved against the document's directory; it must exist."""
+    what = "directory" if directory else "file"
+    text = r.string(allowed=f"a path to an existing {what}")
+    try:
+        path = Path(text)
+        if not path.is_absolute():
+            path = (base_dir if base_dir is not None else Path.cwd()) / path
+        exists = path.is_dir() if directory else path.is_file()
+    except (OSError, ValueError) as exc:
+        r.fail(f"cannot access {what}: {exc}")
+    if not exists:
+        r.fail(f"{what} does not exist: {path}", allowed=f"a path to an existing {what}, relative to the document")
+    if suffixes is not None and path.suffix.lower() not in suffixes:
+        r.fail("unsupported file type", allowed=", ".join(s[1:].upper() for s in suffixes))
+    return path
+
+
+def _read_json(path: str | Path) -> Any:
+    """The parsed document of a file; unreadable or malformed files are SceneErrors at ``/``."""
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8-sig")
+    except (OSError, ValueError) as exc:
+        raise SceneError("/", f"cannot read the file: {exc}", source=source) from exc
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise SceneError("/", f"not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}",
+                         source=source) from exc
+    except (ValueError, RecursionError) as exc:
+        raise SceneError("/", f"not valid JSON: {exc}", source=source) from exc
+
+
+def _document_dir(path: str | Path) -> Path:
+    return Path(path).absolute().parent
+
+
+# --------------------------------------------------------------------------- geometry fields
+
+
+def _scale(r: _Reader) -> tuple[float, float, float]:
+    if _is_number(r.value):
+        s = r.number(gt=0)
+        return (s, s, s)
+    if isinstance(r.value, (list, tuple)):
+        sx, sy, sz = r.vector(3, gt=0)
+        return (sx, sy, sz)
+    r.wrong_type("a number > 0 or three numbers > 0")
+
+
+def _shape(r: _Reader, base_dir: Path | None) -> Shape:
+    kind = r.req("shape").string(choices=SHAPES)
+    if kind == "box":
+        sx, sy, sz = r.req("size").vector(3, gt=0)
+        return Box(size=(sx, sy, sz))
+    if kind == "cylinder":
+        return Cylinder(radius=r.req("radius").number(gt=0), length=r.req("length").number(gt=0))
+    if kind == "sphere":
+        return Sphere(radius=r.req("radius").number(gt=0))
+    return Mesh(file=_resolve(r.req("file"), base_dir, suffixes=MESH_SUFFIXES),
+                scale=r.get("scale", _scale, (1.0, 1.0, 1.0)))
+
+
+def _obstacles(r: _Reader, base_dir: Path | None) -> tuple[Obstacle, ...]:
+    out: list[Obstacle] = []
+    first: dict[str, int] = {}
+    for i, item in enumerate(r.items()):
+        name_r = item.req("name")
+        name = name_r.string()
+        if name in first:
+            name_r.fail(f"duplicate obstacle name (first at {r.pointer}/{first[name]}/name)", allowed="unique names")
+        first[name] = i
+        out.append(Obstacle(name=name, shape=_shape(item, base_dir), pose=item.req("pose").pose()))
+    return tuple(out)
+
+
+def _table(r: _Reader) -> TableSpec:
+    sx, sy, sz = r.req("size").vector(3, gt=0)
+    pose_r = r.req("pose")
+    pose = pose_r.pose()
+    if not float(np.abs(pose[2, :3]).max()) >= math.cos(TABLE_LEVEL_TOL_RAD):
+        pose_r.child(pose_r.rotation_key()).fail(
+            "the table must be level: its top face horizontal",
+            allowed=f"one of its axes vertical within {TABLE_LEVEL_TOL_RAD:g} rad")
+    return TableSpec(size=(sx, sy, sz), pose=pose)
+
+
+def _over_table(table: TableSpec, xy: np.ndarray) -> bool:
+    """Whether the point of the table-top plane above `xy` lies on the table's top face."""
+    point = np.array([xy[0], xy[1], table.top_height])
+    local = table.pose[:3, :3].T @ (point - table.pose[:3, 3])
+    return bool(np.all(np.abs(local) <= 0.5 * np.asarray(table.size) + TABLE_EDGE_TOL_M))
+
+
+def _placement(r: _Reader, table: TableSpec) -> Transform:
+    """An object pose that rests on the table: at its top height, upright, over its top face."""
+    pose = r.pose()
+    top = table.top_height
+    if not abs(pose[2, 3] - top) <= REST_HEIGHT_TOL_M:
+        r.child("xyz").child(2).fail(f"the object must rest on the table top (height {top:.6g} m)",
+                                     allowed=f"{top:.6g} m within {REST_HEIGHT_TOL_M:g} m")
+    roll, pitch, _ = matrix_to_rpy(pose[:3, :3])
+    if not max(abs(roll), abs(pitch)) <= REST_TILT_TOL_RAD:
+        r.child(r.rotation_key()).fail("an object resting on the table is upright: roll and pitch 0",
+                                       allowed=f"[0, 0, yaw] within {REST_TILT_TOL_RAD:g} rad")
+    if not _over_table(table, pose[:2, 3]):
+        r.child("xyz").fail("the object must stand over the table top", allowed="x, y over the table's top face")
+    return pose
+
+
+# --------------------------------------------------------------------------- scene parts
+
+
+def _parts(r: _Reader, base_dir: Path | None) -> tuple[Part, ...]:
+    """`parts`, or one uniform-density `mesh` part with the whole `mass`."""
+    allowed = '"parts", or "mesh" and "mass"'
+    if r.has("parts") and r.has("mesh"):
+        r.fail("an object gives parts or a mesh, not both", allowed=allowed)
+    if r.has("mesh"):
+        mesh = Mesh(file=_resolve(r.child("mesh"), base_dir, suffixes=MESH_SUFFIXES),
+                    scale=r.get("scale", _scale, (1.0, 1.0, 1.0)))
+        return (Part(shape=mesh, mass=r.req("mass").number(gt=0), pose=readonly(np.eye(4))),)
+    parts_r = r.req("parts", allowed)
+    items = parts_r.items()
+    if not items:
+        parts_r.fail("an object needs at least one part", allowed="a non-empty list of parts")
+    return tuple(Part(shape=_shape(p, base_dir), mass=p.req("mass").number(gt=0), pose=p.req("pose").pose())
+                 for p in items)
+
+
+def _object(r: _Reader, base_dir: Path | None, table: TableSpec | None) -> ObjectSpec:
+    """A scene's object (with `table`: named, with start and goal resting on it) or a
+    query's held object (no `table`: its pose follows from the joints and the grasp)."""
+    r.obj()
+    name = r.req("name").string() if table is not None else r.get("name", _Reader.string, "object")
+    parts = _parts(r, base_dir)
+    friction = r.req("friction").number(ge=0)
+    if table is None:
+        for key in ("start", "goal"):
+            if r.has(key):
+                r.child(key).fail("a held object has no start or goal: its pose follows from the joints "
+                                  "and the grasp", allowed="no start or goal")
+        return ObjectSpec(name=name, parts=parts, friction=friction)
+    start = _placement(r.req("start"), table)
+    goal = _placement(r.req("goal"), table)
+    return ObjectSpec(name=name, parts=parts, friction=friction, start=start, goal=goal)
+
+
+def _joint_map(r: _Reader) -> FrozenMap[str, float]:
+    values = {}
+    for name, item in r.entries():
+        if not name:
+            item.fail("empty joint name", allowed="joint names")
+        values[name] = item.number()
+    return FrozenMap(values)
+
+
+def _robot(r: _Reader, base_dir: Path | None) -> RobotSpec:
+    r.obj()
+    """A built-in robot by `name`, or a user's robot by `urdf` (any name; it then needs
+    `end_effector`, since no model default exists)."""
+    r.obj()
+    if r.has("urdf"):
+        urdf: Path | None = _resolve(r.child("urdf"), base_dir)
+        name = r.get("name", _Reader.string, "custom")
+        end_effector: str | None = r.req("end_effector", "the end-effector frame of the URDF").string()
+    else:
+        urdf = None
+        name = r.req("name").string(choices=BUILTIN_ROBOTS,
+                                    allowed=", ".join(BUILTIN_ROBOTS) + ' (any other name needs "urdf")')
+        end_effector = r.get("end_effector", _Reader.string, None)
+    return RobotSpec(
+        name=name,
+        base=r.get("base", _Reader.pose, readonly(np.eye(4))),
+        planning_joints=r.get("planning_joints", _Reader.names, None),
+        q_init=r.get("q_init", _joint_map, None),
+        urdf=urdf,
+        srdf=r.get("srdf", lambda s: _resolve(s, base_dir), None),
+        package_dirs=r.get("package_dirs", lambda d: _directories(d, base_dir), ()),
+        end_effector=end_effector,
+        grasp_frame=r.get("grasp_frame", _Reader.pose, None),
+    )
+
+
+def _directories(r: _Reader, base_dir: Path | None) -> tuple[Path, ...]:
+    return tuple(_resolve(item, base_dir, directory=True) for item in r.items())
+
+
+def _gripper(r: _Reader) -> GripperSpec:
+    return GripperSpec(max_holding_torque=r.req("max_holding_torque").number(ge=0),
+                       force=r.get("force", lambda f: f.number(gt=0), 100.0))
+
+
+# --------------------------------------------------------------------------- query parts
+
+
+def _joint_values(r: _Reader, planning_joints: tuple[str, ...] | None) -> JointValues:
+    """A joint map, or a full vector over the planning joints (its length checked if they are given)."""
+    if isinstance(r.value, Mapping):
+        return _joint_map(r)
+    if not isinstance(r.value, (list, tuple)):
+        r.wrong_type("a map of joint name to value, or a list of values over robot.planning_joints")
+    values = tuple(item.number() for item in r.items())
+    if not values:
+        r.fail("empty joint vector", allowed="one value per planning joint")
+    if planning_joints is not None and len(values) != len(planning_joints):
+        r.fail(f"expected {len(planning_joints)} values, got {len(values)}", allowed="one value per planning joint")
+    return values
+
+
+def _constraint(r: _Reader, base_dir: Path | None) -> ConstraintSpec:
+    kind = r.req("type").string(choices=CONSTRAINT_TYPES)
+    grasp = r.req("grasp").pose()
+    held = r.get("object", lambda o: _object(o, base_dir, table=None), None)
+    return ConstraintSpec(type=kind, grasp=grasp, object=held)  # type: ignore[arg-type]
+
+
+def _opening(r: _Reader) -> float:
+    return r.req("opening").number(gt=0, le=MAX_GRIPPER_OPENING_M)
+
+
+# --------------------------------------------------------------------------- scene and query
+
+
+def parse_scene(doc: Any, *, base_dir: str | Path | None = None, source: str | None = None) -> SceneSpec:
+    """A `regrasp.scene/1` document as a `SceneSpec`; `SceneError` names any bad field.
+
+    `base_dir` is where relative file paths start (the current directory if None);
+    `source` labels errors (a file name).
+    """
+    base = None if base_dir is None else Path(base_dir)
+    r = _Reader(doc, "", source).obj()
+    r.req("format").format_tag(SCENE_FORMAT)
+    name = r.req("name").string()
+    robot = _robot(r.req("robot"), base)
+    table = _table(r.req("table"))
+    return SceneSpec(
+        name=name,
+        robot=robot,
+        table=table,
+        obstacles=r.get("obstacles", lambda o: _obstacles(o, base), ()),
+        object=_object(r.req("object"), base, table),
+        gripper=_gripper(r.req("gripper")),
+    )
+
+
+def load_scene(path: str | Path) -> SceneSpec:
+    """Read and validate a scene file; relative paths in it start at its directory."""
+    spec = parse_scene(_read_json(path), base_dir=_document_dir(path), source=str(path))
+    return _with_source(spec, path)
+
+
+def parse_query(doc: Any, *, base_dir: str | Path | None = None, source: str | None = None) -> QuerySpec:
+    """A `regrasp.query/1` document as a `QuerySpec`; `SceneError` names any bad field."""
+    base = None if base_dir is None else Path(base_dir)
+    r = _Reader(doc, "", source).obj()
+    r.req("format").format_tag(QUERY_FORMAT)
+    name = r.req("name").string()
+    robot = _robot(r.req("robot"), base)
+    return QuerySpec(
+        name=name,
+        robot=robot,
+        table=r.get("table", _table, None),
+        obstacles=r.get("obstacles", lambda o: _obstacles(o, base), ()),
+        start=_joint_values(r.req("start"), robot.planning_joints),
+        goal=_joint_values(r.req("goal"), robot.planning_joints),
+        constraint=r.get("constraint", lambda c: _constraint(c, base), None),
+        gripper_opening=r.get("gripper", _opening, None),
+        time_limit_s=r.get("time_limit", lambda t: t.number(gt=0), DEFAULT_TIME_LIMIT_S),
+        seed=r.get("seed", lambda s: s.integer(ge=0), 0),
+    )
+
+
+def load_query(path: str | Path) -> QuerySpec:
+    """Read and validate a query file; relative paths in it start at its directory."""
+    spec = parse_query(_read_json(path), base_dir=_document_dir(path), source=str(path))
+    return _with_source(spec, path)
+
+
+def _with_source(spec: S, path: str | Path) -> S:
+    return dataclasses.replace(spec, source=Path(path).absolute())  # type: ignore[type-var]
+
+
+# --------------------------------------------------------------------------- plans and paths
+
+
+def _pose_dict(pose: Transform) -> dict[str, list[float]]:
+    """`pose_to_dict`, with -0.0 written as 0.0."""
+    return {k: [v + 0.0 for v in vs] for k, vs in pose_to_dict(pose).items()}
+
+
+def _segment_to_dict(seg: Segment) -> dict[str, Any]:
+    doc: dict[str, Any] = {"mode": seg.mode, "action": seg.action, "holding": seg.holding}
+    if seg.object_pose is not None:
+        doc["object_pose"] = _pose_dict(seg.object_pose)
+    if seg.grasp is not None:
+        doc["grasp"] = _pose_dict(seg.grasp)
+    doc.update(thaw_json(seg.extra))
+    doc["path"] = seg.path.tolist()
+    return doc
+
+
+def plan_to_dict(plan: Plan) -> dict[str, Any]:
+    """The `regrasp.plan/1` document of a plan (plain dicts, lists and floats)."""
+    doc: dict[str, Any] = {"format": PLAN_FORMAT, "scene": plan.scene, "status": plan.status.value}
+    if plan.reason is not None:
+        doc["reason"] = plan.reason
+    doc["joint_names"] = list(plan.joint_names)
+    doc["segments"] = [_segment_to_dict(s) for s in plan.segments]
+    doc["stats"] = thaw_json(plan.stats)
+    return doc
+
+
+def path_to_dict(result: PathResult) -> dict[str, Any]:
+    """The `regrasp.path/1` document of a motion-planning result."""
+    doc: dict[str, Any] = {"format": PATH_FORMAT, "name": result.name, "status": result.status.value}
+    if result.reason is not None:
+        doc["reason"] = result.reason
+    doc["joint_names"] = list(result.joint_names)
+    doc["path"] = result.path.tolist()
+    doc["stats"] = thaw_json(result.stats)
+    return doc
+
+
+def to_json(doc: Mapping[str, Any]) -> str:
+    """The deterministic text of a document, as `write_plan`/`write_path` write it.
+
+    Nested containers one item a line, flat arrays (an xyz, a waypoint) on one line,
+    keys in the document's order, floats in shortest round-trip form, a final newline.
+    """
+    return _emit(doc, 0) + "\n"
+
+
+def _emit(value: Any, depth: int) -> str:
+    inner, outer = " " * (depth + 1), " " * depth
+    if isinstance(value, Mapping) and value:
+        items = (f"{inner}{json.dumps(str(k))}: {_emit(v, depth + 1)}" for k, v in value.items())
+        return "{\n" + ",\n".join(items) + "\n" + outer + "}"
+    if isinstance(value, (list, tuple)) and any(isinstance(v, (Mapping, list, tuple)) for v in value):
+        items = (inner + _emit(v, depth + 1) for v in value)
+        return "[\n" + ",\n".join(items) + "\n" + outer + "]"
+    return json.dumps(thaw_json(value), allow_nan=False)
+
+
+def _write(text: str, path: str | Path) -> None:
+    Path(path).write_bytes(text.encode("utf-8"))  # bytes: no platform newline translation
+
+
+def write_plan(plan: Plan, path: str | Path) -> None:
+    """Write a plan file (`regrasp.plan/1`); the same plan always gives the same bytes."""
+    _write(to_json(plan_to_dict(plan)), path)
+
+
+def write_path(result: PathResult, path: str | Path) -> None:
+    """Write a path file (`regrasp.path/1`); the same result always gives the same bytes."""
+    _write(to_json(path_to_dict(result)), path)
+
+
+def _segment(r: _Reader, width: int) -> Segment:
+    r.obj()
+    mode = r.req("mode").string(choices=MODES)
+    action = r.req("action").string(choices=ACTIONS)
+    holding = r.req("holding").boolean()
+    object_pose = r.get("object_pose", _Reader.pose, None)
+    grasp = r.get("grasp", _Reader.pose, None)
+    if holding and grasp is None:
+        r.missing("grasp", "a pose: required while holding")
+    if not holding and object_pose is None:
+        r.missing("object_pose", "a pose: required while not holding")
+    path = r.req("path").waypoints(width, min_rows=1)
+    extra = {key: item.json_data() for key, item in r.entries() if key not in SEGMENT_FIELDS}
+    return _build(r, Segment, mode=mode, action=action, holding=holding, path=path,
+                  object_pose=object_pose, grasp=grasp, extra=extra)
+
+
+def _stats(r: _Reader) -> dict[str, Any]:
+    r.obj()
+    return r.json_data()
+
+
+def _reason(r: _Reader, required: bool) -> str | None:
+    if required:
+        return r.req("reason", "a string saying why").string()
+    return r.get("reason", lambda s: s.string(allowed="a string", empty_ok=True), None)
+
+
+def parse_plan(doc: Any, *, source: str | None = None) -> Plan:
+    """A `regrasp.plan/1` document as a `Plan`; `SceneError` names any bad field."""
+    r = _Reader(doc, "", source).obj()
+    r.req("format").format_tag(PLAN_FORMAT)
+    scene = r.req("scene").string()
+    status = PlanStatus(r.req("status").string(choices=tuple(s.value for s in PlanStatus)))
+    names = r.req("joint_names").names()
+    segments_r = r.req("segments")
+    segments = tuple(_segment(s, len(names)) for s in segments_r.items())
+    if status is PlanStatus.SOLVED and not segments:
+        segments_r.fail("a solved plan has at least one segment", allowed="a non-empty list of segments")
+    return _build(r, Plan, scene=scene, status=status, joint_names=names, segments=segments,
+                  stats=r.get("stats", _stats, {}), reason=_reason(r, status is PlanStatus.INFEASIBLE))
+
+
+def read_plan(path: str | Path) -> Plan:
+    """Read and validate a plan file."""
+    return parse_plan(_read_json(path), source=str(path))
+
+
+def parse_path(doc: Any, *, source: str | None = None) -> PathResult:
+    """A `regrasp.path/1` document as a `PathResult`; `SceneError` names any bad field."""
+    r = _Reader(doc, "", source).obj()
+    r.req("format").format_tag(PATH_FORMAT)
+    name = r.req("name").string()
+    status = PathStatus(r.req("status").string(choices=tuple(s.value for s in PathStatus)))
+    names = r.req("joint_names").names()
+    path = r.req("path").waypoints(len(names), min_rows=1 if status is PathStatus.SOLVED else 0)
+    invalid = status in (PathStatus.INVALID_START, PathStatus.INVALID_GOAL)
+    return _build(r, PathResult, name=name, status=status, joint_names=names, path=path,
+                  stats=r.get("stats", _stats, {}), reason=_reason(r, invalid))
+
+
+def read_path(path: str | Path) -> PathResult:
+    """Read and validate a path file."""
+    return parse_path(_read_json(path), source=str(path))
