@@ -311,8 +311,10 @@ def _joint_kind(joint) -> tuple[int, np.ndarray]:
 class ReferenceChecker:
     """Brute-force all-pairs check with `pinocchio.computeCollisions` on the same meshes.
 
-    Slow on purpose: it exists to verify `CollisionChecker` (tests, benchmarks).
-    Robot-object pairs are not modelled; it checks self and robot-environment pairs.
+    Slow on purpose: it exists to verify `CollisionChecker` (tests, benchmarks). It
+    checks every self pair the fast checker checks *and* the pairs the model proved can
+    never touch, so agreement also tests that proof; and every robot-environment pair.
+    Robot-object pairs are not modelled.
     """
 
     def __init__(self, robot: RobotModel, table: TableSpec | None, obstacles: Sequence[Obstacle]) -> None:
@@ -328,7 +330,7 @@ class ReferenceChecker:
         for name, shape, pose in env:
             g = pin.GeometryObject(f"env/{name}", 0, 0, pin.SE3(pose[:3, :3].copy(), pose[:3, 3].copy()), coal_shape(shape))
             geom.addGeometryObject(g)
-        for a, b in robot.self_collision_pairs:
+        for a, b in sorted(robot.self_collision_pairs + robot.separated_pairs):
             geom.addCollisionPair(pin.CollisionPair(a, b))
         for i in range(n_robot):
             for e in range(len(env)):

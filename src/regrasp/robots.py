@@ -83,6 +83,7 @@ class RobotModel:
     T_ee_grasp: Transform
     gripper: Gripper | None
     self_collision_pairs: tuple[tuple[int, int], ...]
+    separated_pairs: tuple[tuple[int, int], ...] = ()
     camera_frame: str | None = None
     urdf_xml: str = field(default="", repr=False)
     package_dirs: tuple[str, ...] = ()
@@ -253,14 +254,126 @@ def _body_adjacent(model: pin.Model, a: int, b: int) -> bool:
     return a == b or model.parents[a] == b or model.parents[b] == a
 
 
+def _chain_between(model: pin.Model, a: int, b: int) -> tuple[list[int], list[int]]:
+    """Joints on the path from body `a` up to the common ancestor, and from `b` up to it."""
+    def up(j: int) -> list[int]:
+        out = []
+        while j > 0:
+            out.append(j)
+            j = model.parents[j]
+        return out
+    ua, ub = up(a), up(b)
+    common = set(ua) & set(ub)
+    return [j for j in ua if j not in common], [j for j in ub if j not in common]
+
+
+def _joint_range(model: pin.Model, jid: int) -> tuple[float, float]:
+    joint = model.joints[jid]
+    if joint.shortname() in _CONTINUOUS_TYPES:
+        return -math.pi, math.pi
+    return float(model.lowerPositionLimit[joint.idx_q]), float(model.upperPositionLimit[joint.idx_q])
+
+
+def _extent_from(model: pin.Model, geom: pin.GeometryModel, gi: int, jid: int) -> float:
+    """Upper bound of the distance from joint `jid`'s origin to any point of geometry `gi`
+    (which rides on `jid` or a descendant): link offsets along the chain plus the shape's size."""
+    obj = geom.geometryObjects[gi]
+    g = obj.geometry
+    g.computeLocalAABB()
+    box = g.aabb_local
+    half = 0.5 * (np.asarray(box.max_) - np.asarray(box.min_))
+    centre = 0.5 * (np.asarray(box.max_) + np.asarray(box.min_))
+    total = float(np.linalg.norm(obj.placement.translation + obj.placement.rotation @ centre) + np.linalg.norm(half))
+    j = obj.parentJoint
+    while j != jid and j > 0:
+        total += float(np.linalg.norm(model.jointPlacements[j].translation))
+        lo, hi = _joint_range(model, j)
+        if model.joints[j].shortname().startswith("JointModelP"):
+            total += max(abs(lo), abs(hi))
+        j = model.parents[j]
+    return total
+
+
+def provably_separated(model: pin.Model, geom: pin.GeometryModel, i: int, j: int, *, max_joints: int = 2,
+                       min_cell: float = 2e-3, budget: int = 20000) -> bool:
+    """True when geometries `i` and `j` cannot touch anywhere within the joint limits.
+
+    Only pairs whose relative pose depends on at most `max_joints` joints are tried. The
+    joint box is searched branch-and-bound: a cell is clear when the exact Coal distance
+    at its centre exceeds how far any point can move within the cell (each joint's
+    half-width times the distance from that joint to the moving geometry, or the
+    half-width itself for a prismatic joint). A cell that cannot be cleared down to
+    `min_cell` (or a search over `budget` distance queries) keeps the pair.
+    """
+    import coal  # noqa: PLC0415
+
+    gi, gj = geom.geometryObjects[i], geom.geometryObjects[j]
+    side_i, side_j = _chain_between(model, gi.parentJoint, gj.parentJoint)
+    joints = side_i + side_j
+    if not joints or len(joints) > max_joints:
+        return False
+    lever = []
+    for jid in joints:
+        moving = i if jid in side_i else j
+        prismatic = model.joints[jid].shortname().startswith("JointModelP")
+        lever.append(1.0 if prismatic else _extent_from(model, geom, moving, jid))
+    ranges = [_joint_range(model, jid) for jid in joints]
+    data = model.createData()
+    q = pin.neutral(model)
+    request, result = coal.DistanceRequest(), coal.DistanceResult()
+
+    def distance(values: Sequence[float]) -> float:
+        for jid, v in zip(joints, values):
+            joint = model.joints[jid]
+            if joint.nq == 2:
+                q[joint.idx_q], q[joint.idx_q + 1] = math.cos(v), math.sin(v)
+            else:
+                q[joint.idx_q] = v
+        pin.forwardKinematics(model, data, q)
+        Ti = data.oMi[gi.parentJoint] * gi.placement
+        Tj = data.oMi[gj.parentJoint] * gj.placement
+        result.clear()
+        return coal.distance(gi.geometry, coal.Transform3s(Ti.rotation, Ti.translation),
+                             gj.geometry, coal.Transform3s(Tj.rotation, Tj.translation), request, result)
+
+    stack = [tuple((lo + hi) / 2 for lo, hi in ranges)], [tuple((hi - lo) / 2 for lo, hi in ranges)]
+    cells = list(zip(*stack))
+    queries = 0
+    while cells:
+        centre, half = cells.pop()
+        queries += 1
+        if queries > budget:
+            return False
+        d = distance(centre)
+        motion = sum(l * h for l, h in zip(lever, half))
+        if d > motion + 1e-6:
+            continue
+        if d <= 0.0 or max(half) < min_cell:
+            return False
+        k = int(np.argmax([l * h for l, h in zip(lever, half)]))
+        for sign in (-1.0, 1.0):
+            c = list(centre)
+            h = list(half)
+            h[k] /= 2.0
+            c[k] += sign * h[k]
+            cells.append((tuple(c), tuple(h)))
+    return True
+
+
 def self_collision_pairs(model: pin.Model, geom: pin.GeometryModel, q_defaults: Sequence[np.ndarray],
-                         disabled_links: set[frozenset[str]]) -> tuple[tuple[int, int], ...]:
+                         disabled_links: set[frozenset[str]], cache_key: str | None = None
+                         ) -> tuple[tuple[tuple[int, int], ...], tuple[tuple[int, int], ...]]:
     """Geometry pairs that can really collide, in a deterministic order.
 
-    Dropped: geometries on the same or adjacent bodies, pairs the SRDF disables, and
-    pairs already in contact at any of `q_defaults` (the default configuration with the
-    gripper closed and open). Everything else is kept: no sampling, so no pair that can
+    Dropped: geometries on the same or adjacent bodies, pairs the SRDF disables, pairs
+    already in contact at any of `q_defaults` (the default configuration with the
+    gripper closed and open), and pairs `provably_separated` shows can never touch
+    within the joint limits. Everything else is kept: no sampling, so no pair that can
     collide is ever lost to bad luck.
+
+    Returns (pairs to check, pairs proven separated). The proof is the slow part (seconds
+    for the Fetch); its result is cached by `cache_key` (a hash of the model) in this
+    process and in the shipped `data/separated_pairs.json`.
     """
     n = len(geom.geometryObjects)
     links = [model.frames[o.parentFrame].name for o in geom.geometryObjects]
@@ -288,7 +401,49 @@ def self_collision_pairs(model: pin.Model, geom: pin.GeometryModel, q_defaults: 
     if touching:
         log.debug("self-collision filter drops pairs touching at the default configuration: %s",
                   sorted((links[i], links[j]) for i, j in touching))
-    return tuple(p for p in candidates if p not in touching)
+    kept = [p for p in candidates if p not in touching]
+    names = [o.name for o in geom.geometryObjects]
+    cached = _separation_cache().get(cache_key) if cache_key else None
+    if cached is not None:
+        by_name = {frozenset(pair) for pair in cached}
+        separated = {p for p in kept if frozenset((names[p[0]], names[p[1]])) in by_name}
+    else:
+        separated = {p for p in kept if provably_separated(model, geom, *p)}
+        if cache_key:
+            _separation_cache()[cache_key] = [[names[i], names[j]] for i, j in sorted(separated)]
+    if separated:
+        log.debug("self-collision filter drops pairs that cannot touch within the limits: %s",
+                  sorted((links[i], links[j]) for i, j in separated))
+    return tuple(p for p in kept if p not in separated), tuple(sorted(separated))
+
+
+SEPARATION_CACHE_FILE = Path(__file__).resolve().parent / "data" / "separated_pairs.json"
+_SEPARATION: dict[str, list[list[str]]] | None = None
+
+
+def _separation_cache() -> dict[str, list[list[str]]]:
+    global _SEPARATION
+    if _SEPARATION is None:
+        try:
+            import json  # noqa: PLC0415
+
+            _SEPARATION = dict(json.loads(SEPARATION_CACHE_FILE.read_text()))
+        except (OSError, ValueError):
+            _SEPARATION = {}
+    return _SEPARATION
+
+
+def separation_cache_key(urdf_xml: str, locked: Mapping[str, float], gripper_travel: float, srdf: Path | None) -> str:
+    """Hash of everything the self-collision proof depends on."""
+    import hashlib  # noqa: PLC0415
+
+    h = hashlib.sha256()
+    h.update(urdf_xml.encode())
+    h.update(repr(sorted((k, round(float(v), 9)) for k, v in locked.items())).encode())
+    h.update(repr(round(gripper_travel, 9)).encode())
+    if srdf is not None:
+        h.update(Path(srdf).read_bytes())
+    return h.hexdigest()
 
 
 def _assemble(name: str, urdf_xml: str, package_dirs: Sequence[str], *, base: Transform,
@@ -355,8 +510,10 @@ def _assemble(name: str, urdf_xml: str, package_dirs: Sequence[str], *, base: Tr
     defaults = [robot.configuration(q0, 0.0 if gripper else None)]
     if gripper is not None:
         defaults.append(robot.configuration(q0, None))
-    pairs = self_collision_pairs(model, geom, defaults, _srdf_disabled(srdf))
+    key = separation_cache_key(urdf_xml, locked, max_travel_m, srdf)
+    pairs, separated = self_collision_pairs(model, geom, defaults, _srdf_disabled(srdf), key)
     object.__setattr__(robot, "self_collision_pairs", pairs)
+    object.__setattr__(robot, "separated_pairs", separated)
     for arr in (robot.lower, robot.upper, robot.continuous, robot.q_default, robot.T_ee_grasp):
         arr.setflags(write=False)
     return robot

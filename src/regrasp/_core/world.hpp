@@ -124,7 +124,31 @@ struct Geom {
   Vec3 c_local = Vec3::Zero();  // AABB centre and half extents in the geometry's frame
   Vec3 h_local = Vec3::Zero();
   double radius = 0.0;          // bounding-sphere radius about the geometry frame's origin
+  std::shared_ptr<coal::CollisionGeometry> hull;  // convex hull of a mesh (contains it), or null
 };
+
+// Separating-axis test of two oriented boxes (centre, axes as columns, half extents).
+// Conservative: true unless a separating axis is found.
+inline bool obb_overlap(const Vec3& ca, const Mat3& Ra, const Vec3& ha, const Vec3& cb, const Mat3& Rb, const Vec3& hb) {
+  const Mat3 R = Ra.transpose() * Rb;
+  const Vec3 t = Ra.transpose() * (cb - ca);
+  Mat3 A = R.cwiseAbs();
+  A.array() += 1e-9;
+  for (int i = 0; i < 3; ++i)
+    if (std::abs(t(i)) > ha(i) + A.row(i).dot(hb)) return false;
+  for (int j = 0; j < 3; ++j)
+    if (std::abs(t.dot(R.col(j))) > A.col(j).dot(ha) + hb(j)) return false;
+  for (int i = 0; i < 3; ++i) {
+    const int i1 = (i + 1) % 3, i2 = (i + 2) % 3;
+    for (int j = 0; j < 3; ++j) {
+      const int j1 = (j + 1) % 3, j2 = (j + 2) % 3;
+      const double ra = ha(i1) * A(i2, j) + ha(i2) * A(i1, j);
+      const double rb = hb(j1) * A(i, j2) + hb(j2) * A(i, j1);
+      if (std::abs(t(i2) * R(i1, j) - t(i1) * R(i2, j)) > ra + rb) return false;
+    }
+  }
+  return true;
+}
 
 struct Aabb {
   Vec3 lo, hi;
@@ -148,6 +172,8 @@ inline void finish_geom(Geom& g) {
   // bounding radius about the frame origin: farthest AABB corner
   Vec3 far = g.c_local.cwiseAbs() + g.h_local;
   g.radius = far.norm();
+  auto* bvh = dynamic_cast<coal::BVHModelBase*>(g.shape.get());
+  if (bvh != nullptr && bvh->convex) g.hull = bvh->convex;
 }
 
 inline std::shared_ptr<coal::CollisionGeometry> make_primitive(int kind, const double* params) {
@@ -175,6 +201,7 @@ inline std::shared_ptr<coal::CollisionGeometry> make_mesh(const double* vertices
   mesh->beginModel(nt, nv);
   mesh->addSubModel(pts, tris);
   mesh->endModel();
+  mesh->buildConvexHull(false, "Qt");  // a filter only: collisions are decided on the mesh
   return mesh;
 }
 
@@ -352,10 +379,19 @@ class World {
     }
   }
 
+  // Exact contact test behind two conservative filters: oriented boxes, then convex
+  // hulls (a mesh lies inside its hull, so disjoint hulls mean disjoint meshes).
   static bool exact(const Geom& a, const Tf& ta, const Geom& b, const Tf& tb) {
+    if (!obb_overlap(ta.R * a.c_local + ta.p, ta.R, a.h_local, tb.R * b.c_local + tb.p, tb.R, b.h_local)) return false;
     coal::CollisionRequest req;
     coal::CollisionResult res;
     coal::Transform3s t1(ta.R, ta.p), t2(tb.R, tb.p);
+    if (a.hull || b.hull) {
+      const coal::CollisionGeometry* ga = a.hull ? a.hull.get() : a.shape.get();
+      const coal::CollisionGeometry* gb = b.hull ? b.hull.get() : b.shape.get();
+      if (coal::collide(ga, t1, gb, t2, req, res) == 0) return false;
+      res.clear();
+    }
     return coal::collide(a.shape.get(), t1, b.shape.get(), t2, req, res) > 0;
   }
 
