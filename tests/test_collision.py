@@ -562,8 +562,7 @@ def test_bad_input_at_the_cython_boundary_raises(fetch: RobotModel) -> None:
 def test_random_garbage_never_crashes_the_core(tmp_path: Path) -> None:
     """Throw seeded random arguments at every method in a child process: a segfault or an
     abort there would be a crash; a Python exception is the expected answer."""
-    script = tmp_path / "fuzz.py"
-    script.write_text(textwrap.dedent("""
+    result = _run_child("""
         import math, numpy as np
         from regrasp.collision import CollisionChecker
         from regrasp.robots import build_fetch
@@ -596,14 +595,41 @@ def test_random_garbage_never_crashes_the_core(tmp_path: Path) -> None:
             except (ValueError, IndexError, TypeError, OverflowError, RuntimeError):
                 raised += 1
         print("survived", raised)
-    """))
-    import regrasp  # noqa: PLC0415 - the child imports the same build this process runs
-
-    env = {**os.environ, "PYTHONPATH": str(Path(regrasp.__file__).resolve().parents[1])}
-    result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120, env=env)
+    """, tmp_path)
     assert result.returncode == 0, f"the core crashed (rc {result.returncode}): {result.stderr[-2000:]}"
     assert result.stdout.startswith("survived")
     assert int(result.stdout.split()[1]) > 2000
+
+
+def _run_child(script: str, tmp_path: Path) -> subprocess.CompletedProcess:
+    import regrasp  # noqa: PLC0415 - the child imports the same build this process runs
+
+    path = tmp_path / "child.py"
+    path.write_text(textwrap.dedent(script))
+    env = {**os.environ, "PYTHONPATH": str(Path(regrasp.__file__).resolve().parents[1])}
+    return subprocess.run([sys.executable, str(path)], capture_output=True, text=True, timeout=120, env=env,
+                          cwd=tmp_path)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "library bug: make_mesh (src/regrasp/_core/world.hpp:204) calls Coal's buildConvexHull on every mesh; "
+    "for a flat (coplanar) mesh Coal 3.0.3 segfaults there, so a planar mesh obstacle kills the process"))
+def test_a_flat_mesh_obstacle_does_not_crash(tmp_path: Path) -> None:
+    """A scene may hold a mesh obstacle that is a single flat sheet (a scanned table top)."""
+    result = _run_child("""
+        import numpy as np, trimesh
+        from regrasp.collision import CollisionChecker
+        from regrasp.robots import build_fetch
+        from regrasp.specs import Mesh, Obstacle
+        sheet = trimesh.Trimesh(vertices=[[0, 0, 0], [0.4, 0, 0], [0.4, 0.4, 0], [0, 0.4, 0]], faces=[[0, 1, 2], [0, 2, 3]])
+        sheet.export("sheet.stl")
+        pose = np.eye(4)
+        pose[:3, 3] = (0.6, -0.2, 0.75)
+        checker = CollisionChecker(build_fetch(), None, [Obstacle(name="sheet", shape=Mesh(file="sheet.stl"), pose=pose)])
+        print("valid", checker.is_valid([0.3, 1.32, 1.4, -0.2, 1.72, 0.0, 1.66, 0.0]))
+    """, tmp_path)
+    assert result.returncode == 0, f"child died with rc {result.returncode}: {result.stderr[-500:]}"
+    assert result.stdout.strip() == "valid True"
 
 
 @pytest.mark.xfail(strict=True, reason=(
