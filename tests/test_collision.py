@@ -611,9 +611,6 @@ def _run_child(script: str, tmp_path: Path) -> subprocess.CompletedProcess:
                           cwd=tmp_path)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "library bug: make_mesh (src/regrasp/_core/world.hpp:204) calls Coal's buildConvexHull on every mesh; "
-    "for a flat (coplanar) mesh Coal 3.0.3 segfaults there, so a planar mesh obstacle kills the process"))
 def test_a_flat_mesh_obstacle_does_not_crash(tmp_path: Path) -> None:
     """A scene may hold a mesh obstacle that is a single flat sheet (a scanned table top)."""
     result = _run_child("""
@@ -632,14 +629,14 @@ def test_a_flat_mesh_obstacle_does_not_crash(tmp_path: Path) -> None:
     assert result.stdout.strip() == "valid True"
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "library bug: World::edge_steps (src/regrasp/_core/world.hpp:446) casts ceil(travel / resolution_m) "
-    "to int without a bound; from 2^31 steps on the cast overflows (UB, INT_MIN on x86) and max(1, ...) "
-    "returns 1, so is_edge_valid checks no interior state and accepts an edge through an obstacle"))
-def test_tiny_resolution_does_not_skip_the_edge_check(fetch: RobotModel) -> None:
+def test_a_resolution_too_fine_is_refused_not_skipped(fetch: RobotModel) -> None:
+    """An edge needing more than 2^24 checks raises instead of overflowing into no check at all."""
     checker = _wall_checker(fetch, 0.05)
     world = checker.world
-    assert world.edge_steps(SWEEP_LEFT, SWEEP_RIGHT, 1e-8) > 100_000_000  # still fine here
-    steps = world.edge_steps(SWEEP_LEFT, SWEEP_RIGHT, 1e-10)  # needs ~3.3e10 steps
-    assert steps > 100_000_000, f"edge_steps overflowed to {steps}"
-    assert not world.is_edge_valid(SWEEP_LEFT, SWEEP_RIGHT, 1e-10)  # returns at once, True
+    assert world.edge_steps(SWEEP_LEFT, SWEEP_RIGHT, 1e-6) > 1_000_000
+    with pytest.raises(ValueError, match="resolution too fine"):
+        world.edge_steps(SWEEP_LEFT, SWEEP_RIGHT, 1e-10)
+    with pytest.raises(ValueError, match="resolution too fine"):
+        world.is_edge_valid(SWEEP_LEFT, SWEEP_RIGHT, 1e-10)
+    with pytest.raises(ValueError, match="resolution too fine"):
+        world.is_edge_valid(SWEEP_LEFT, np.asarray(SWEEP_RIGHT) + 1e9, 0.01, False)

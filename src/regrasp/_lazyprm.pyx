@@ -19,6 +19,8 @@ cnp.import_array()
 
 cdef extern from "_core/world.hpp" namespace "regrasp" nogil:
     cdef cppclass World:
+        World()
+        World(const World& other)
         long long checks
         vector[char] finger
         vector[char] robot_env_skip
@@ -41,8 +43,8 @@ cdef extern from "_core/world.hpp" namespace "regrasp" nogil:
         void body_poses(const double* q, double* out)
         int list_contacts(const double* q, int* out, int max_out)
         cbool valid(const double* q)
-        int edge_steps(const double* a, const double* b, double resolution_m)
-        cbool edge_valid(const double* a, const double* b, double resolution_m, vector[double]& scratch)
+        int edge_steps(const double* a, const double* b, double resolution_m) except +
+        cbool edge_valid(const double* a, const double* b, double resolution_m, vector[double]& scratch) except +
 
 ROBOT, ENV, OBJECT = 0, 1, 2
 BOX, CYLINDER, SPHERE, MESH = 0, 1, 2, 3
@@ -117,6 +119,8 @@ cdef class CollisionWorld:
             if p.shape[0] != need[kind] or not np.all(np.isfinite(p)) or np.any(p <= 0):
                 raise ValueError(f"params: expected {need[kind]} positive finite values, got {params!r}")
         else:
+            if vertices is None or triangles is None:
+                raise ValueError("a mesh needs vertices (N, 3) and triangles (M, 3)")
             V = np.ascontiguousarray(vertices, dtype=np.float64)
             F = np.ascontiguousarray(triangles, dtype=np.int32)
             if V.ndim != 2 or V.shape[1] != 3 or V.shape[0] < 3 or not np.all(np.isfinite(V)):
@@ -146,6 +150,17 @@ cdef class CollisionWorld:
     def finalize(self):
         self.w.finalize()
         self.finalized = True
+
+    def clone(self):
+        """An independent copy that shares the (immutable) geometry: no mesh is rebuilt."""
+        self._require()
+        cdef CollisionWorld other = CollisionWorld.__new__(CollisionWorld)
+        del other.w
+        other.w = new World(self.w[0])
+        other.w.checks = 0
+        other.nq = self.nq
+        other.finalized = True
+        return other
 
     # ------------------------------------------------------------------ situation
     property gripper_value:
@@ -302,6 +317,9 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
         double tree_range
         double tree_range_constrained
         int tree_rounds
+        double min_extension
+        cbool partial_extension
+        double batch_growth
 
     cdef cppclass PlanStats:
         long long collision_checks
@@ -396,11 +414,12 @@ cdef class LazyPRM:
 
     def configure(self, *, double resolution_m, double max_step, double interp_step, double stray_factor,
                   double tolerance, int max_newton, int k_neighbors, double max_edge, int batch, int shortcut_rounds,
-                  double tree_range, double tree_range_constrained, int tree_rounds):
+                  double tree_range, double tree_range_constrained, int tree_rounds, double min_extension,
+                  bint partial_extension, double batch_growth):
         """Set every planner setting (validated in `regrasp.motion.PlannerSettings`)."""
         vals = dict(resolution_m=resolution_m, max_step=max_step, interp_step=interp_step, stray_factor=stray_factor,
                     tolerance=tolerance, max_edge=max_edge, tree_range=tree_range,
-                    tree_range_constrained=tree_range_constrained)
+                    tree_range_constrained=tree_range_constrained, min_extension=min_extension)
         for k, v in vals.items():
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{k} must be a positive finite number, got {v}")
@@ -411,6 +430,9 @@ cdef class LazyPRM:
         s.tolerance, s.max_newton, s.k_neighbors, s.max_edge = tolerance, max_newton, k_neighbors, max_edge
         s.batch, s.shortcut_rounds = batch, shortcut_rounds
         s.tree_range, s.tree_range_constrained, s.tree_rounds = tree_range, tree_range_constrained, tree_rounds
+        if not (np.isfinite(batch_growth) and batch_growth >= 1.0):
+            raise ValueError(f"batch_growth must be >= 1, got {batch_growth}")
+        s.min_extension, s.partial_extension, s.batch_growth = min_extension, partial_extension, batch_growth
 
     def set_constraint(self, int kind, int body=0, T_body_object=None, double z0=0.0, up_in_object=(0.0, 0.0, 1.0),
                        user=None):

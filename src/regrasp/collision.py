@@ -158,17 +158,22 @@ class CollisionChecker:
     """
 
     def __init__(self, robot: RobotModel, table: TableSpec | None, obstacles: Sequence[Obstacle], *,
-                 resolution_m: float = DEFAULT_RESOLUTION_M) -> None:
+                 resolution_m: float = DEFAULT_RESOLUTION_M, _world: _lazyprm.CollisionWorld | None = None) -> None:
         if not (math.isfinite(resolution_m) and resolution_m > 0):
             raise InvalidArgumentError("resolution_m", "must be a positive number of metres", value=resolution_m)
         self.robot = robot
         self.table = table
         self.obstacles = tuple(obstacles)
         self.resolution_m = float(resolution_m)
-        self.world = _lazyprm.CollisionWorld()
-        self._env_names: list[str] = []
+        self._env_names: list[str] = ["table"] if table is not None else []
+        self._env_names += [o.name for o in self.obstacles]
         self._object_names: list[str] = []
-        self._build()
+        if _world is None:
+            self.world = _lazyprm.CollisionWorld()
+            self._build()
+        else:
+            self.world = _world
+            self.world.clear_object()
         self._parts: tuple[Part, ...] = ()
         self.set_gripper_opening(None)
         self.situation = Situation.FREE
@@ -196,11 +201,17 @@ class CollisionChecker:
             world.add_self_pair(a, b)
         if self.table is not None:
             _add(world, _lazyprm.ENV, 0, self.table.pose, shape_arrays(Box(size=self.table.size)), table=True)
-            self._env_names.append("table")
         for obs in self.obstacles:
             _add(world, _lazyprm.ENV, 0, obs.pose, shape_arrays(obs.shape))
-            self._env_names.append(obs.name)
         world.finalize()
+
+    def clone(self) -> "CollisionChecker":
+        """A fresh checker on the same robot and environment, sharing the built geometry.
+
+        The copy has no object, the gripper open and the FREE situation.
+        """
+        return CollisionChecker(self.robot, self.table, self.obstacles, resolution_m=self.resolution_m,
+                                _world=self.world.clone())
 
     # ---- object
     def set_object(self, parts: Sequence[Part], name: str = "object") -> None:

@@ -54,6 +54,9 @@ class PlannerSettings:
     tree_range: longest tree extension in free space, joint-space norm (rad).
     tree_range_constrained: longest tree extension on a manifold (rad).
     tree_rounds: tree extensions per round before the roadmap is densified.
+    min_extension: shortest partial tree extension kept (rad, joint-space norm).
+    partial_extension: keep the free part of a blocked tree extension (free space).
+    batch_growth: factor applied to `batch` after each densification round (>= 1).
     """
 
     resolution_m: float = 0.01
@@ -65,14 +68,17 @@ class PlannerSettings:
     k_neighbors: int = 12
     max_edge: float = 1.5
     batch: int = 64
-    shortcut_rounds: int = 60
+    shortcut_rounds: int = 20
     tree_range: float = 2.5
     tree_range_constrained: float = 0.6
     tree_rounds: int = 256
+    min_extension: float = 0.05
+    partial_extension: bool = True
+    batch_growth: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("resolution_m", "max_step", "interp_step", "stray_factor", "tolerance", "max_edge", "tree_range",
-                     "tree_range_constrained"):
+                     "tree_range_constrained", "min_extension"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InvalidArgumentError(name, "must be a positive finite number", value=v)
@@ -82,15 +88,19 @@ class PlannerSettings:
         for name in ("max_newton", "k_neighbors", "batch", "tree_rounds"):
             if int(getattr(self, name)) < 1:
                 raise InvalidArgumentError(name, "must be >= 1", value=getattr(self, name))
+        if not (math.isfinite(self.batch_growth) and self.batch_growth >= 1.0):
+            raise InvalidArgumentError("batch_growth", "must be >= 1", value=self.batch_growth)
         if self.shortcut_rounds < 0:
             raise InvalidArgumentError("shortcut_rounds", "must be >= 0", value=self.shortcut_rounds)
 
 
 @dataclass(frozen=True, kw_only=True)
 class MotionStats:
-    """Counters of one query."""
+    """Counters of one query. `planning_time_s` is the search itself (endpoint checks
+    and LazyPRM); `setup_time_s` the one-off cost of a new manifold's collision world."""
 
     planning_time_s: float = 0.0
+    setup_time_s: float = 0.0
     collision_checks: int = 0
     roadmap_nodes: int = 0
     roadmap_edges: int = 0
@@ -135,6 +145,14 @@ class MotionPlanner:
         self.settings = settings
         self.data = scene.make_data()
         self._manifolds: dict[tuple, _Manifold] = {}
+        self._template: CollisionChecker | None = None
+
+    def _fresh_checker(self) -> CollisionChecker:
+        """A checker for a new manifold, cloned from one built per planner (meshes built once)."""
+        if self._template is None:
+            self._template = CollisionChecker(self.scene.robot, self.scene.table, self.scene.obstacles,
+                                              resolution_m=self.settings.resolution_m)
+        return self._template.clone()
 
     # ---------------------------------------------------------------- manifolds
     def clear(self) -> None:
@@ -152,7 +170,7 @@ class MotionPlanner:
         if found is not None:
             return found, True
         robot = self.scene.robot
-        checker = CollisionChecker(robot, self.scene.table, self.scene.obstacles, resolution_m=self.settings.resolution_m)
+        checker = self._fresh_checker()
         obj = held if held is not None else self.scene.object
         if obj is not None:
             checker.set_object(obj.parts, obj.name)
@@ -239,6 +257,8 @@ class MotionPlanner:
                None if gripper_opening_m is None else round(float(gripper_opening_m), 6))
         manifold, reused = self._manifold(key, manifold_constraint, held=held, grasp=grasp, object_pose=object_pose,
                                           situation=situation, opening_m=gripper_opening_m)
+        setup = time.perf_counter() - t0
+        t0 = time.perf_counter()
 
         problem = self._endpoint_problem(manifold, q0, "start")
         if problem:
@@ -247,7 +267,7 @@ class MotionPlanner:
         if problem:
             return self._early(PathStatus.INVALID_GOAL, problem, t0)
 
-        remaining = time_limit_s - (time.perf_counter() - t0)
+        remaining = time_limit_s - setup - (time.perf_counter() - t0)
         if remaining <= 0:
             return self._early(PathStatus.TIMEOUT, "time limit reached before planning", t0)
         status, path, stats = manifold.prm.plan(q0, q1, remaining, int(seed))
@@ -262,7 +282,8 @@ class MotionPlanner:
                   stats["roadmap_nodes"], " (roadmap reused)" if reused else "")
         return MotionResult(
             status=result_status, path=path if result_status is PathStatus.SOLVED else np.zeros((0, robot.nq)),
-            stats=MotionStats(planning_time_s=time.perf_counter() - t0, collision_checks=stats["collision_checks"],
+            stats=MotionStats(planning_time_s=time.perf_counter() - t0, setup_time_s=setup,
+                              collision_checks=stats["collision_checks"],
                               roadmap_nodes=stats["roadmap_nodes"], roadmap_edges=stats["roadmap_edges"],
                               samples=stats["samples"], projections_failed=stats["projections_failed"],
                               searches=stats["searches"], roadmap_reused=reused and manifold.queries > 1),

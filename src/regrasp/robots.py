@@ -447,7 +447,8 @@ def separation_cache_key(urdf_xml: str, locked: Mapping[str, float], gripper_tra
 
 
 def _assemble(name: str, urdf_xml: str, package_dirs: Sequence[str], *, base: Transform,
-              planning_joints: Sequence[str], q_default: Sequence[float], locked: Mapping[str, float],
+              planning_joints: Sequence[str], q_init: Mapping[str, float] | None, q_defaults: Mapping[str, float],
+              locked: Mapping[str, float],
               end_effector: str, T_ee_grasp: Transform, finger_joints: Sequence[str],
               closed_gap_m: float | None, max_travel_m: float, srdf: Path | None,
               camera_frame: str | None) -> RobotModel:
@@ -458,6 +459,7 @@ def _assemble(name: str, urdf_xml: str, package_dirs: Sequence[str], *, base: Tr
             raise RobotModelError(f"planning joint {j!r} is not in the {name} model; joints: {names[1:]}")
     if not full.existFrame(end_effector):
         raise RobotModelError(f"end-effector frame {end_effector!r} is not in the {name} model")
+    q_default = _ordered(planning_joints, q_init, q_defaults)
     keep = set(planning_joints) | set(finger_joints)
     lock_ids, q_ref = [], pin.neutral(full)
     for jid in range(1, full.njoints):
@@ -544,7 +546,7 @@ def build_fetch(spec: RobotSpec | None = None) -> RobotModel:
     locked.update({k: v for k, v in q_init.items() if k not in planning})
     return _assemble(
         "fetch", xml, [str(root)], base=spec.base, planning_joints=planning,
-        q_default=_ordered(planning, q_init, defaults), locked=locked,
+        q_init=q_init, q_defaults=defaults, locked=locked,
         end_effector="gripper_link", T_ee_grasp=spec.grasp_frame if spec.grasp_frame is not None else np.eye(4),
         finger_joints=("l_gripper_finger_joint", "r_gripper_finger_joint"), closed_gap_m=-0.0006,
         max_travel_m=FETCH_FINGER_TRAVEL_M, srdf=spec.srdf, camera_frame="head_camera_link",
@@ -562,7 +564,7 @@ def build_panda(spec: RobotSpec | None = None) -> RobotModel:
     T[:3, :3] = rpy_to_matrix((0.0, -math.pi / 2, 0.0))  # grasp x = tcp z (along the fingers)
     return _assemble(
         "panda", urdf.read_text(), [str(share)], base=spec.base, planning_joints=planning,
-        q_default=_ordered(planning, q_init, defaults), locked={k: v for k, v in q_init.items() if k not in planning},
+        q_init=q_init, q_defaults=defaults, locked={k: v for k, v in q_init.items() if k not in planning},
         end_effector=spec.end_effector or "panda_hand_tcp",
         T_ee_grasp=spec.grasp_frame if spec.grasp_frame is not None else T,
         finger_joints=("panda_finger_joint1", "panda_finger_joint2"), closed_gap_m=0.0, max_travel_m=0.04,
@@ -595,7 +597,7 @@ def build_custom(spec: RobotSpec) -> RobotModel:
         travel = float(full.upperPositionLimit[j.idx_q])
     return _assemble(
         spec.name, xml, [str(p) for p in spec.package_dirs] or [str(Path(spec.urdf).parent)], base=spec.base,
-        planning_joints=planning, q_default=_ordered(planning, spec.q_init, q_defaults),
+        planning_joints=planning, q_init=spec.q_init, q_defaults=q_defaults,
         locked=dict(spec.q_init or {}), end_effector=spec.end_effector,
         T_ee_grasp=spec.grasp_frame if spec.grasp_frame is not None else np.eye(4),
         finger_joints=fingers, closed_gap_m=0.0, max_travel_m=travel, srdf=spec.srdf, camera_frame=None,

@@ -87,6 +87,9 @@ struct PlannerSettings {
   double tree_range = 2.5;           // longest tree extension in free space (joint-space norm)
   double tree_range_constrained = 0.6;  // longest tree extension on a manifold
   int tree_rounds = 256;             // tree extensions per round before the roadmap grows
+  double min_extension = 0.05;       // shortest partial tree extension kept (joint-space norm)
+  bool partial_extension = true;     // keep the free part of a blocked tree extension
+  double batch_growth = 1.0;         // factor on the densification batch after each round
 };
 
 struct PlanStats {
@@ -267,6 +270,15 @@ class LazyPRM {
   }
 
   // ---------------------------------------------------------------- local planning
+  // Waypoints of the straight segment a->b (excluding a, including b), <= max_step apart.
+  void densify(const double* a, const double* b, std::vector<double>& out) const {
+    double worst = 0.0;
+    for (int i = 0; i < nq; ++i) worst = std::max(worst, std::abs(b[i] - a[i]));
+    const int n = std::max(1, (int)std::ceil(worst / settings.max_step - 1e-12));
+    for (int k = 1; k <= n; ++k)
+      for (int i = 0; i < nq; ++i) out.push_back(a[i] + (b[i] - a[i]) * k / n);
+  }
+
   // Waypoints from a to b (excluding a, including b), each step <= max_step in every
   // joint, on the manifold and collision-checked. Returns false when the manifold path
   // strays, stalls or collides.
@@ -274,13 +286,9 @@ class LazyPRM {
     out.clear();
     std::vector<double> cur(a, a + nq), next(nq);
     if (constraint.dim() == 0) {
-      // straight segment, densified for the max_step rule, checked as one edge
+      // straight segment, checked as one edge, densified for the max_step rule
       if (!world->edge_valid(a, b, settings.resolution_m, scratch_)) return false;
-      double worst = 0.0;
-      for (int i = 0; i < nq; ++i) worst = std::max(worst, std::abs(b[i] - a[i]));
-      const int n = std::max(1, (int)std::ceil(worst / settings.max_step - 1e-12));
-      for (int k = 1; k <= n; ++k)
-        for (int i = 0; i < nq; ++i) out.push_back(a[i] + (b[i] - a[i]) * k / n);
+      densify(a, b, out);
       return true;
     }
     double remaining = dist(a, b);
@@ -507,8 +515,25 @@ class LazyPRM {
     }
     if (dist(vertex(near), q.data()) < 1e-9) return -1;
     std::vector<double> buf;
-    if (!world->valid(q.data())) return -1;
-    if (!steer(vertex(near), q.data(), buf, deadline)) return -1;
+    if (constraint.dim() == 0) {
+      // walk toward q and keep the free part: trees creep into narrow openings
+      const double frac = settings.partial_extension
+                              ? world->free_fraction(vertex(near), q.data(), settings.resolution_m, scratch_)
+                              : ((world->valid(q.data()) &&
+                                  world->edge_valid(vertex(near), q.data(), settings.resolution_m, scratch_)) ? 1.0 : 0.0);
+      if (frac < 1.0) {
+        if (!settings.partial_extension) return -1;
+        reached = false;
+        if (frac * dist(vertex(near), q.data()) < settings.min_extension) return -1;
+        // the last state the walk found free (checked, and reached at the check resolution)
+        for (int i = 0; i < nq; ++i) q[i] = vertex(near)[i] + frac * (q[i] - vertex(near)[i]);
+      }
+      // [near, q] lies within the part just walked at the check resolution: no re-check
+      densify(vertex(near), q.data(), buf);
+    } else {
+      if (!world->valid(q.data())) return -1;
+      if (!steer(vertex(near), q.data(), buf, deadline)) return -1;
+    }
     const int v = add_vertex(q.data(), VALID, false);
     buf.resize(buf.size() - nq);  // interior only
     add_valid_edge(near, v, buf);
@@ -612,7 +637,7 @@ class LazyPRM {
       path.swap(unique);
       shortcut(path, deadline);
     };
-    int batch = settings.batch;
+    double batch = settings.batch;
     while (std::chrono::steady_clock::now() < deadline) {
       // 1. the roadmap (what earlier queries left), searched lazily
       bool blocked = false;
@@ -627,10 +652,10 @@ class LazyPRM {
         return finish(STATUS_SOLVED);
       }
       // 3. densify the roadmap, and link the trees into it
-      grow(batch, deadline, st);
+      grow((int)batch, deadline, st);
       for (int v : ts.nodes) connect(v);
       for (int v : tg.nodes) connect(v);
-      batch = std::min(batch * 2, 4096);
+      batch = std::min(batch * settings.batch_growth, 4096.0);
     }
     return finish(STATUS_TIMEOUT);
   }

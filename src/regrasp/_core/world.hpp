@@ -201,7 +201,24 @@ inline std::shared_ptr<coal::CollisionGeometry> make_mesh(const double* vertices
   mesh->beginModel(nt, nv);
   mesh->addSubModel(pts, tris);
   mesh->endModel();
-  mesh->buildConvexHull(false, "Qt");  // a filter only: collisions are decided on the mesh
+  // The hull is only a filter (collisions are decided on the mesh). Qhull needs a solid
+  // point set: a flat or degenerate mesh (Coal 3.0.3 crashes on coplanar points) gets none.
+  if (nv >= 4) {
+    Vec3 mean = Vec3::Zero();
+    for (const auto& p : pts) mean += p;
+    mean /= nv;
+    Mat3 cov = Mat3::Zero();
+    for (const auto& p : pts) cov += (p - mean) * (p - mean).transpose();
+    Eigen::SelfAdjointEigenSolver<Mat3> eig(cov / nv);
+    const Vec3 ev = eig.eigenvalues();  // ascending
+    if (ev(2) > 0.0 && ev(0) > 1e-10 * ev(2)) {
+      try {
+        mesh->buildConvexHull(false, "Qt");
+      } catch (const std::exception&) {
+        mesh->convex.reset();
+      }
+    }
+  }
   return mesh;
 }
 
@@ -440,10 +457,29 @@ class World {
 
   // Number of interior checks an edge needs so that no point moves more than `resolution_m`
   // between two consecutive checked states.
+  static constexpr double kMaxEdgeSteps = 16777216.0;  // 2^24: far beyond any edge within joint limits
+
   int edge_steps(const double* a, const double* b, double resolution_m) const {
     double travel = 0.0;
     for (int i = 0; i < chain.nq; ++i) travel += std::abs(b[i] - a[i]) * reach[i];
-    return std::max(1, (int)std::ceil(travel / resolution_m));
+    const double steps = std::ceil(travel / resolution_m);
+    if (!(steps <= kMaxEdgeSteps))
+      throw std::invalid_argument("edge needs " + std::to_string(steps) +
+                                  " collision checks at this resolution (limit 2^24): resolution too fine or edge too long");
+    return std::max(1, (int)steps);
+  }
+
+  // Walks a->b in order and returns the fraction t in [0, 1] of the last free state
+  // before the first collision (1 when the whole segment is free).
+  double free_fraction(const double* a, const double* b, double resolution_m, std::vector<double>& scratch) const {
+    const int n = edge_steps(a, b, resolution_m);
+    scratch.resize(chain.nq);
+    for (int k = 1; k <= n; ++k) {
+      const double t = (double)k / n;
+      for (int i = 0; i < chain.nq; ++i) scratch[i] = a[i] + t * (b[i] - a[i]);
+      if (!valid(scratch.data())) return (double)(k - 1) / n;
+    }
+    return 1.0;
   }
 
   // Interior states of the straight segment a->b, checked in bisection order so that a
