@@ -1,0 +1,67 @@
+"""Reward shaping: user preferences added to the task MDP's rewards.
+
+A shaping is any callable ``(action, intersections) -> float`` evaluated once per action
+when the MDP is built; its value is added to the action's success reward (negative
+values discourage the action). The MTG baseline reads the same values as extra edge
+cost, so one preference steers both planners.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from ..errors import InvalidArgumentError
+from ..foliation.records import IntersectionSet
+from ..geometry import wrap_angle, yaw_of
+from .elements import Action, ActionKind
+
+__all__ = ["RewardShaping", "SlideShaping"]
+
+
+@runtime_checkable
+class RewardShaping(Protocol):
+    """A reward added to an action's success reward (≤ 0 to discourage it).
+
+    Called once per action when the MDP is built, so it may be plain Python.
+    """
+
+    def __call__(self, action: Action, intersections: IntersectionSet) -> float: ...
+
+
+@dataclass(frozen=True, kw_only=True)
+class SlideShaping:
+    """Discourages slides: −(penalty_per_slide + penalty_per_m·d_xy + penalty_per_rad·|Δyaw|).
+
+    Why a fixed part: with equal success probabilities, "slide to the goal, then lift"
+    and "lift, then transfer" differ only in where the step cost falls, and the MDP
+    would slide a liftable object merely to defer a step. Sliding risks the object
+    (friction, toppling), so the paper slides only to make a better grasp reachable;
+    a per-slide penalty of a few steps makes that the preferred choice. The distance
+    part prefers short slides, which keep the object near the robot.
+
+    penalty_per_slide: reward units per slide. penalty_per_m: per metre moved in xy.
+    penalty_per_rad: per radian of yaw change.
+    """
+
+    penalty_per_slide: float = 2.0
+    penalty_per_m: float = 1.0
+    penalty_per_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("penalty_per_slide", "penalty_per_m", "penalty_per_rad"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise InvalidArgumentError(name, "must be a finite number >= 0", value=v)
+
+    def __call__(self, action: Action, intersections: IntersectionSet) -> float:
+        if action.kind is not ActionKind.SLIDE:
+            return 0.0
+        a = intersections.placements[action.from_placement]
+        b = intersections.placements[action.to_placement]
+        d = float(np.hypot(*(np.asarray(a)[:2, 3] - np.asarray(b)[:2, 3])))
+        dyaw = abs(wrap_angle(yaw_of(np.asarray(a)) - yaw_of(np.asarray(b))))
+        return -(self.penalty_per_slide + self.penalty_per_m * d + self.penalty_per_rad * dyaw)
