@@ -320,6 +320,10 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
         double min_extension
         cbool partial_extension
         double batch_growth
+        int lazy_routes_per_round
+        double escape_distance_m
+        double escape_step_m
+        cbool lazy_trees
 
     cdef cppclass PlanStats:
         long long collision_checks
@@ -334,6 +338,7 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
         LazyPRMCore(World* w, const double* lo, const double* hi)
         Constraint constraint
         PlannerSettings settings
+        int ee_body
         void clear()
         void clear_query()
         int num_vertices()
@@ -349,8 +354,13 @@ cdef extern from *:
       c.body_object = regrasp::tf_from_rowmajor(T);
       c.u = regrasp::Vec3(u[0], u[1], u[2]).normalized();
     }
+    static void regrasp_set_grasp_frame(regrasp::LazyPRM& p, int body, const double* T) {
+      p.ee_body = body;
+      p.body_grasp = regrasp::tf_from_rowmajor(T);
+    }
     """
     void regrasp_set_constraint_frame(Constraint& c, const double* T, const double* u)
+    void regrasp_set_grasp_frame(LazyPRMCore& p, int body, const double* T)
 
 
 NONE, SLIDE, UPRIGHT, USER = 0, 1, 2, 3
@@ -415,7 +425,8 @@ cdef class LazyPRM:
     def configure(self, *, double resolution_m, double max_step, double interp_step, double stray_factor,
                   double tolerance, int max_newton, int k_neighbors, double max_edge, int batch, int shortcut_rounds,
                   double tree_range, double tree_range_constrained, int tree_rounds, double min_extension,
-                  bint partial_extension, double batch_growth):
+                  bint partial_extension, double batch_growth, int lazy_routes_per_round,
+                  double escape_distance_m, double escape_step_m, bint lazy_trees):
         """Set every planner setting (validated in `regrasp.motion.PlannerSettings`)."""
         vals = dict(resolution_m=resolution_m, max_step=max_step, interp_step=interp_step, stray_factor=stray_factor,
                     tolerance=tolerance, max_edge=max_edge, tree_range=tree_range,
@@ -433,6 +444,15 @@ cdef class LazyPRM:
         if not (np.isfinite(batch_growth) and batch_growth >= 1.0):
             raise ValueError(f"batch_growth must be >= 1, got {batch_growth}")
         s.min_extension, s.partial_extension, s.batch_growth = min_extension, partial_extension, batch_growth
+        if lazy_routes_per_round < 1:
+            raise ValueError(f"lazy_routes_per_round must be >= 1, got {lazy_routes_per_round}")
+        s.lazy_routes_per_round = lazy_routes_per_round
+        if not (np.isfinite(escape_distance_m) and escape_distance_m >= 0):
+            raise ValueError(f"escape_distance_m must be >= 0, got {escape_distance_m}")
+        if not (np.isfinite(escape_step_m) and escape_step_m > 0):
+            raise ValueError(f"escape_step_m must be > 0, got {escape_step_m}")
+        s.escape_distance_m, s.escape_step_m = escape_distance_m, escape_step_m
+        s.lazy_trees = lazy_trees
 
     def set_constraint(self, int kind, int body=0, T_body_object=None, double z0=0.0, up_in_object=(0.0, 0.0, 1.0),
                        user=None):
@@ -468,6 +488,13 @@ cdef class LazyPRM:
             self.core.constraint.user_dim = int(user.dim)
             self.core.constraint.user_fn = _user_trampoline
             self.core.constraint.user_ctx = <void*>user
+
+    def set_grasp_frame(self, int body, T_body_grasp):
+        """The grasp frame (on chain `body`), for Cartesian escapes from the query's ends."""
+        cdef cnp.ndarray T = _matrix(T_body_grasp, "T_body_grasp")
+        if body < 0 or body >= self.world.w.num_bodies():
+            raise IndexError(f"body {body} out of range")
+        regrasp_set_grasp_frame(self.core[0], body, <double*>T.data)
 
     def clear(self):
         self.core.clear()

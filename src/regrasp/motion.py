@@ -57,6 +57,13 @@ class PlannerSettings:
     min_extension: shortest partial tree extension kept (rad, joint-space norm).
     partial_extension: keep the free part of a blocked tree extension (free space).
     batch_growth: factor applied to `batch` after each densification round (>= 1).
+    lazy_routes_per_round: candidate roadmap routes validated per round before the
+        trees grow again.
+    escape_distance_m: length of the Cartesian escapes of the grasp frame (back along
+        its approach axis, up, and both) seeded from the query's ends; 0 turns them off.
+    escape_step_m: their step (m).
+    lazy_trees: tree edges are collision-checked only when a route between the trees
+        uses them (as the roadmap's edges are); False checks each as it is added.
     """
 
     resolution_m: float = 0.01
@@ -69,27 +76,33 @@ class PlannerSettings:
     max_edge: float = 1.5
     batch: int = 64
     shortcut_rounds: int = 20
-    tree_range: float = 2.5
+    tree_range: float = 1.0
     tree_range_constrained: float = 0.6
     tree_rounds: int = 256
     min_extension: float = 0.05
-    partial_extension: bool = True
+    partial_extension: bool = False
     batch_growth: float = 1.0
+    lazy_routes_per_round: int = 8
+    escape_distance_m: float = 0.25
+    escape_step_m: float = 0.01
+    lazy_trees: bool = True
 
     def __post_init__(self) -> None:
         for name in ("resolution_m", "max_step", "interp_step", "stray_factor", "tolerance", "max_edge", "tree_range",
-                     "tree_range_constrained", "min_extension"):
+                     "tree_range_constrained", "min_extension", "escape_step_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InvalidArgumentError(name, "must be a positive finite number", value=v)
         if self.max_step > MAX_JOINT_STEP:
             raise InvalidArgumentError("max_step", f"must be <= {MAX_JOINT_STEP} (the path format's limit)",
                                        value=self.max_step)
-        for name in ("max_newton", "k_neighbors", "batch", "tree_rounds"):
+        for name in ("max_newton", "k_neighbors", "batch", "tree_rounds", "lazy_routes_per_round"):
             if int(getattr(self, name)) < 1:
                 raise InvalidArgumentError(name, "must be >= 1", value=getattr(self, name))
         if not (math.isfinite(self.batch_growth) and self.batch_growth >= 1.0):
             raise InvalidArgumentError("batch_growth", "must be >= 1", value=self.batch_growth)
+        if not (math.isfinite(self.escape_distance_m) and self.escape_distance_m >= 0):
+            raise InvalidArgumentError("escape_distance_m", "must be >= 0 m", value=self.escape_distance_m)
         if self.shortcut_rounds < 0:
             raise InvalidArgumentError("shortcut_rounds", "must be >= 0", value=self.shortcut_rounds)
 
@@ -184,6 +197,8 @@ class MotionPlanner:
         checker.set_situation(situation)
         prm = _lazyprm.LazyPRM(checker.world, robot.lower, robot.upper)
         prm.configure(**asdict(self.settings))
+        ee = robot.model.frames[robot.ee_frame_id]
+        prm.set_grasp_frame(int(ee.parentJoint), np.asarray(ee.placement.homogeneous) @ robot.T_ee_grasp)
         if isinstance(constraint, ManifoldConstraint):
             if constraint.kind is not ConstraintKind.NONE:
                 ee = robot.model.frames[robot.ee_frame_id]

@@ -84,12 +84,16 @@ struct PlannerSettings {
   double max_edge = 1.5;             // longest roadmap edge (joint-space norm)
   int batch = 64;                    // samples added when the roadmap has no path
   int shortcut_rounds = 60;          // shortcut attempts on a found path
-  double tree_range = 2.5;           // longest tree extension in free space (joint-space norm)
+  double tree_range = 1.0;           // longest tree extension in free space (joint-space norm)
   double tree_range_constrained = 0.6;  // longest tree extension on a manifold
   int tree_rounds = 256;             // tree extensions per round before the roadmap grows
   double min_extension = 0.05;       // shortest partial tree extension kept (joint-space norm)
-  bool partial_extension = true;     // keep the free part of a blocked tree extension
+  bool partial_extension = false;    // keep the free part of a blocked tree extension
   double batch_growth = 1.0;         // factor on the densification batch after each round
+  int lazy_routes_per_round = 8;     // candidate roadmap routes validated per round
+  double escape_distance_m = 0.25;   // Cartesian escape from the query's ends (0: off)
+  double escape_step_m = 0.01;       // its step
+  bool lazy_trees = true;            // tree edges are checked only when a route uses them
 };
 
 struct PlanStats {
@@ -111,6 +115,10 @@ class LazyPRM {
   PlannerSettings settings;
   std::vector<double> lower, upper;
   int nq;
+
+  // The end effector's grasp frame, for Cartesian escape motions (ee_body < 0: unknown).
+  int ee_body = -1;
+  Tf body_grasp;
 
   LazyPRM(World* w, const double* lo, const double* hi) : world(w), nq(w->chain.nq) {
     lower.assign(lo, lo + nq);
@@ -488,6 +496,44 @@ class LazyPRM {
     return id;
   }
 
+  int add_lazy_edge(int a, int b) {
+    EdgeData e;
+    e.a = std::min(a, b);
+    e.b = std::max(a, b);
+    edges.push_back(std::move(e));
+    const int id = (int)edges.size() - 1;
+    const double c = dist(vertex(a), vertex(b));
+    adj[a].push_back(Edge{b, c, id});
+    adj[b].push_back(Edge{a, c, id});
+    return id;
+  }
+
+  char edge_state(int a, int b) const {
+    for (const Edge& e : adj[a])
+      if (e.to == b) return edges[e.id].state;
+    return INVALID;
+  }
+
+  // Drop from a tree every vertex whose way to the root crosses an edge found invalid
+  // (the vertices stay in the roadmap). Parents always precede children in `nodes`.
+  void prune(Tree& t) {
+    std::vector<int> keep;
+    std::unordered_map<int, char> dead;
+    for (size_t k = 0; k < t.nodes.size(); ++k) {
+      const int v = t.nodes[k];
+      auto it = t.parent.find(v);
+      if (k == 0 || it == t.parent.end()) { keep.push_back(v); continue; }
+      const int p = it->second;
+      if (dead.count(p) || edge_state(p, v) == INVALID) {
+        dead[v] = 1;
+        t.parent.erase(it);
+      } else {
+        keep.push_back(v);
+      }
+    }
+    t.nodes.swap(keep);
+  }
+
   int nearest_in(const Tree& t, const double* q) const {
     int best = -1;
     double bd = std::numeric_limits<double>::infinity();
@@ -514,6 +560,15 @@ class LazyPRM {
       reached = true;
     }
     if (dist(vertex(near), q.data()) < 1e-9) return -1;
+    if (settings.lazy_trees) {
+      // lazy: only the new state is checked; the edge waits until a route needs it
+      if (!world->valid(q.data())) { reached = false; return -1; }
+      const int v = add_vertex(q.data(), VALID, false);
+      add_lazy_edge(near, v);
+      t.nodes.push_back(v);
+      t.parent[v] = near;
+      return v;
+    }
     std::vector<double> buf;
     if (constraint.dim() == 0) {
       // walk toward q and keep the free part: trees creep into narrow openings
@@ -589,6 +644,69 @@ class LazyPRM {
     return false;
   }
 
+
+  // ---------------------------------------------------------------- escapes
+  // A query end in a narrow pocket (a pre-grasp inside a shelf) is left most easily the
+  // way the gripper came in. From `root`, move the grasp frame along a world direction in
+  // small Cartesian steps (damped least squares on the 6-D frame Jacobian, orientation
+  // held), on the manifold, collision-checked, and hang the states on `tree` as a chain.
+  void escape(Tree& tree, int root, const Vec3& direction, const std::chrono::steady_clock::time_point& deadline) {
+    if (ee_body < 0 || settings.escape_distance_m <= 0.0) return;
+    std::vector<double> cur(vertex(root), vertex(root) + nq), next(nq), full(6 * nq), buf;
+    std::vector<Tf> bodies;
+    int last = root;
+    std::vector<double> since(vertex(root), vertex(root) + nq);
+    const int steps = (int)std::ceil(settings.escape_distance_m / settings.escape_step_m);
+    for (int k = 0; k < steps; ++k) {
+      if (std::chrono::steady_clock::now() > deadline) break;
+      world->chain.forward(cur.data(), world->gripper, bodies);
+      const Tf g = bodies[ee_body] * body_grasp;
+      world->chain.point_jacobian(bodies, ee_body, g.p, full.data());
+      Eigen::Map<Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>> J(full.data(), 6, nq);
+      Eigen::Matrix<double, 6, 1> v;
+      v.head<3>() = direction * settings.escape_step_m;
+      v.tail<3>().setZero();
+      Eigen::Matrix<double, 6, 6> JJt = J * J.transpose();
+      JJt.diagonal().array() += 1e-4;
+      Eigen::VectorXd dq = J.transpose() * JJt.ldlt().solve(v);
+      for (int i = 0; i < nq; ++i) next[i] = cur[i] + dq(i);
+      if (!project(next.data())) break;
+      double worst = 0.0;
+      for (int i = 0; i < nq; ++i) worst = std::max(worst, std::abs(next[i] - cur[i]));
+      if (worst > settings.max_step) break;  // a singularity: the joints jump
+      if (!world->valid(next.data()) || !world->edge_valid(cur.data(), next.data(), settings.resolution_m, scratch_)) break;
+      cur = next;
+      // keep a tree vertex every max_step of joint motion, and at the end
+      double moved = 0.0;
+      for (int i = 0; i < nq; ++i) moved = std::max(moved, std::abs(cur[i] - since[i]));
+      if (moved >= 0.5 * settings.max_step || k == steps - 1) {
+        buf.clear();
+        densify(vertex(last), cur.data(), buf);
+        buf.resize(buf.size() - nq);
+        const int v = add_vertex(cur.data(), VALID, false);
+        add_valid_edge(last, v, buf);
+        tree.nodes.push_back(v);
+        tree.parent[v] = last;
+        last = v;
+        since = cur;
+      }
+    }
+  }
+
+  void seed_escapes(Tree& tree, int root, const std::chrono::steady_clock::time_point& deadline) {
+    if (ee_body < 0) return;
+    std::vector<Tf> bodies;
+    world->chain.forward(vertex(root), world->gripper, bodies);
+    const Tf g = bodies[ee_body] * body_grasp;
+    const Vec3 back = -g.R.col(0);  // out along the approach axis
+    const Vec3 up = Vec3::UnitZ();
+    const Vec3 dirs[3] = {back, up, (back + up).normalized()};
+    for (const Vec3& d : dirs) {
+      if (d.norm() < 0.5) continue;
+      escape(tree, root, d.normalized(), deadline);
+    }
+  }
+
   // ---------------------------------------------------------------- query
   int plan(const double* start, const double* goal, double time_limit_s, unsigned long long seed,
            std::vector<double>& path, PlanStats& st) {
@@ -626,6 +744,8 @@ class LazyPRM {
     Tree ts, tg;
     ts.nodes.push_back(s);
     tg.nodes.push_back(g);
+    seed_escapes(ts, s, deadline);
+    seed_escapes(tg, g, deadline);
     auto emit = [&](const std::vector<int>& r) {
       path.assign(start, start + nq);
       for (size_t k = 0; k + 1 < r.size(); ++k) append_edge(r[k], r[k + 1], path);
@@ -638,23 +758,38 @@ class LazyPRM {
       shortcut(path, deadline);
     };
     double batch = settings.batch;
+    size_t linked_s = 0, linked_g = 0;  // tree vertices already linked into the roadmap
+    auto link_trees = [&]() {
+      for (; linked_s < ts.nodes.size(); ++linked_s) connect(ts.nodes[linked_s]);
+      for (; linked_g < tg.nodes.size(); ++linked_g) connect(tg.nodes[linked_g]);
+    };
     while (std::chrono::steady_clock::now() < deadline) {
-      // 1. the roadmap (what earlier queries left), searched lazily
-      bool blocked = false;
-      while (!blocked && std::chrono::steady_clock::now() < deadline) {
+      // 1. the roadmap (what earlier queries left), searched lazily: a bounded number of
+      //    candidate routes per round, so invalid lazy edges cannot eat the whole budget
+      for (int tries = 0; tries < settings.lazy_routes_per_round; ++tries) {
+        if (std::chrono::steady_clock::now() > deadline) break;
         ++st.searches;
-        if (!astar(s, g, route)) { blocked = true; break; }
-        if (validate(route, deadline)) { emit(route); return finish(STATUS_SOLVED); }
+        if (!astar(s, g, route)) break;
+        if (validate(route, deadline)) {
+          emit(route);
+          link_trees();
+          return finish(STATUS_SOLVED);
+        }
       }
-      // 2. grow trees from both ends into the roadmap
+      // 2. grow trees from both ends into the roadmap; where they meet, check the route
       if (grow_trees(ts, tg, s, g, settings.tree_rounds, deadline, st, route)) {
-        emit(route);
-        return finish(STATUS_SOLVED);
+        if (validate(route, deadline)) {
+          emit(route);
+          link_trees();  // for the next query on this manifold
+          return finish(STATUS_SOLVED);
+        }
+        prune(ts);
+        prune(tg);
+        continue;  // the roadmap search may route around the invalid edge
       }
-      // 3. densify the roadmap, and link the trees into it
+      // 3. densify the roadmap, and link the new tree vertices into it
       grow((int)batch, deadline, st);
-      for (int v : ts.nodes) connect(v);
-      for (int v : tg.nodes) connect(v);
+      link_trees();
       batch = std::min(batch * settings.batch_growth, 4096.0);
     }
     return finish(STATUS_TIMEOUT);
