@@ -214,8 +214,9 @@ class MotionPlanner:
     # ---------------------------------------------------------------- queries
     def plan(self, start: Mapping[str, float] | Sequence[float], goal: Mapping[str, float] | Sequence[float], *,
              constraint: ConstraintSpec | ManifoldConstraint | UserConstraint | None = None,
-             object_pose: Transform | None = None, situation: Situation | None = None,
-             gripper_opening_m: float | None = None, time_limit_s: float = 10.0, seed: int = 0) -> MotionResult:
+             object_pose: Transform | None = None, held_object: ObjectSpec | None = None,
+             situation: Situation | None = None, gripper_opening_m: float | None = None,
+             time_limit_s: float = 10.0, seed: int = 0) -> MotionResult:
         """Plan from `start` to `goal` on one manifold.
 
         constraint: None (free motion), a query's `ConstraintSpec` (object held in a grasp,
@@ -223,6 +224,8 @@ class MotionPlanner:
             with explicit reference values, or a `UserConstraint` written in Python.
         object_pose: in free motion, where the scene's object rests (an obstacle); default
             its start pose if the scene has an object.
+        held_object: with a `ManifoldConstraint`, the object held in its grasp (default:
+            none — the constraint applies to the grasp frame and nothing is attached).
         situation: which contacts are allowed (default: FREE for free motion,
             HOLDING_ON_TABLE for slide, HOLDING_LIFTED for upright).
         gripper_opening_m: pad distance; default open in free motion, closed on the held
@@ -252,6 +255,7 @@ class MotionPlanner:
             manifold_constraint = constraint
             if isinstance(constraint, ManifoldConstraint) and constraint.kind is not ConstraintKind.NONE:
                 grasp = constraint.grasp
+                held = held_object
         constrained = not (isinstance(manifold_constraint, ManifoldConstraint) and manifold_constraint.kind is ConstraintKind.NONE)
         if situation is None:
             if isinstance(manifold_constraint, ManifoldConstraint) and manifold_constraint.kind is ConstraintKind.SLIDE:

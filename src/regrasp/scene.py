@@ -73,6 +73,14 @@ class Scene:
         checker.set_situation(Situation.FREE)
         return checker
 
+    def robot_base_xy(self) -> np.ndarray:
+        """World xy of the robot's first movable joint (the Fetch torso; the arm's root)."""
+        data = self.make_data()
+        import pinocchio as pin  # noqa: PLC0415
+
+        pin.forwardKinematics(self.robot.model, data, self.robot.configuration(self.q_init))
+        return np.array(data.oMi[1].translation[:2])
+
     def joint_vector(self, values: Mapping[str, float] | Sequence[float], name: str = "q") -> np.ndarray:
         """A planning vector from a joint map or a full vector (see `RobotModel.vector_from`)."""
         return self.robot.vector_from(values, name)

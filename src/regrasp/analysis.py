@@ -1,0 +1,145 @@
+"""Grasp analysis of a scene: sense, predict grasps and the centre of mass, rank, place.
+
+The planner sees the object only through the perception callables: a depth image from
+the Fetch head camera (simulated from the scene's geometry), a `GraspPredictor` and a
+`ComPredictor`. It may use the total mass (a robot can weigh an object); it never reads
+the parts' true centre of mass, except through the explicitly named oracle predictor.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from .errors import InvalidArgumentError
+from .geometry import Transform
+from .grasps import AntipodalGraspPredictor, AntipodalSettings, holding_torques, is_high_quality
+from .kinematics import frame_pose
+from .perception import (ComPredictor, GraspPredictor, Grasps, OracleComPredictor, Plane, PointCloud,
+                         TableCompletionComPredictor, table_plane_from_spec, true_center_of_mass, world_to_object)
+from .placements import PlacementSettings, footprint_from_cloud, sample_placements
+from .scene import Scene
+from .sensing import DepthCamera, default_camera_pose, simulate_depth_camera
+
+log = logging.getLogger(__name__)
+
+ComChoice = Literal["geometric", "oracle"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class AnalysisSettings:
+    """What the grasp analysis uses.
+
+    com: "geometric" (the table-completed cloud's centroid) or "oracle" (the true centre
+        of mass plus `oracle_sigma_m` of seeded Gaussian noise: a stand-in for a good
+        learned predictor, for benchmarks).
+    camera: the simulated depth camera.
+    placements: placement sampling.
+    grasps_ignore_obstacles: predict grasps on the object alone. A regrasp planner needs
+        grasps that are blocked where the object lies now (they become free after a
+        slide); obstacles are checked per placement, on the exact model, by the
+        intersection sampling. False also rejects grasps against the observed clutter.
+    """
+
+    com: ComChoice = "geometric"
+    oracle_sigma_m: float = 0.005
+    grasps_ignore_obstacles: bool = True
+    camera: DepthCamera = field(default_factory=DepthCamera)
+    placements: PlacementSettings = field(default_factory=PlacementSettings)
+
+    def __post_init__(self) -> None:
+        if self.com not in ("geometric", "oracle"):
+            raise InvalidArgumentError("com", "must be 'geometric' or 'oracle'", value=self.com)
+        if not (np.isfinite(self.oracle_sigma_m) and self.oracle_sigma_m >= 0):
+            raise InvalidArgumentError("oracle_sigma_m", "must be >= 0 m", value=self.oracle_sigma_m)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class GraspAnalysis:
+    """The result: clouds, grasps (object frame), predicted COM, torques, placements."""
+
+    camera_pose: Transform
+    scene_cloud: PointCloud
+    object_cloud: PointCloud
+    table_plane: Plane
+    grasps: Grasps
+    com_object: np.ndarray
+    mass_kg: float
+    torques: np.ndarray
+    high_quality: np.ndarray
+    placements: tuple[Transform, ...]
+    timings_s: dict[str, float]
+
+
+def head_camera_pose(scene: Scene, target: np.ndarray) -> Transform:
+    """The head camera looking at `target`: its position from the robot's FK at `q_init`
+    (the Fetch head camera link), its orientation pointed at the target as the head's
+    pan-tilt would. Robots without a camera frame use a stand-in head above the base."""
+    robot = scene.robot
+    if robot.camera_frame is None:
+        return default_camera_pose(target)
+    eye = frame_pose(robot, scene.make_data(), scene.q_init, robot.camera_frame)[:3, 3]
+    return default_camera_pose(target, eye=eye)
+
+
+def analyze(scene: Scene, rng: np.random.Generator, *, settings: AnalysisSettings = AnalysisSettings(),
+            grasp_predictor: GraspPredictor | None = None, com_predictor: ComPredictor | None = None) -> GraspAnalysis:
+    """Run the perception pipeline on a scene with an object.
+
+    `grasp_predictor` / `com_predictor` default to the geometric ones (or the oracle COM
+    when `settings.com == "oracle"`); pass your own callables to plug in learned models.
+    """
+    if scene.object is None or scene.spec is None or scene.object.start is None:
+        raise InvalidArgumentError("scene", "grasp analysis needs a scene file with an object at a start pose")
+    if not isinstance(rng, np.random.Generator):
+        raise InvalidArgumentError("rng", "must be a numpy.random.Generator", value=type(rng).__name__)
+    timings: dict[str, float] = {}
+    obj = scene.object
+    start = obj.start
+
+    t = time.perf_counter()
+    camera_pose = head_camera_pose(scene, start[:3, 3])
+    observation = simulate_depth_camera(scene.spec, camera_pose, rng, camera=settings.camera)
+    timings["sensing_s"] = time.perf_counter() - t
+    if len(observation.object_cloud.points) < 10:
+        raise InvalidArgumentError("object", f"the head camera sees only {len(observation.object_cloud.points)} "
+                                   "points of the object: it is hidden or out of view")
+    plane = table_plane_from_spec(scene.table)
+
+    t = time.perf_counter()
+    predictor = grasp_predictor or AntipodalGraspPredictor(settings=AntipodalSettings(friction=obj.friction),
+                                                           table_plane=plane, seed=int(rng.integers(2**31)))
+    scene_for_grasps = observation.object_cloud if settings.grasps_ignore_obstacles else observation.scene_cloud
+    grasps = predictor(scene_for_grasps, observation.object_cloud)
+    timings["grasps_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    if com_predictor is None:
+        if settings.com == "oracle":
+            true_world = start[:3, :3] @ true_center_of_mass(obj) + start[:3, 3]
+            com_predictor = OracleComPredictor(true_world, settings.oracle_sigma_m, rng=rng)
+        else:
+            com_predictor = TableCompletionComPredictor()
+    com_world = np.asarray(com_predictor(observation.object_cloud, plane), dtype=float)
+    if com_world.shape != (3,) or not np.all(np.isfinite(com_world)):
+        raise InvalidArgumentError("com_predictor", "must return a finite (3,) world point", value=com_world)
+    com_object = world_to_object(com_world, start)
+    timings["com_s"] = time.perf_counter() - t
+
+    torques = holding_torques(grasps.poses, com_object, obj.mass)
+    high = is_high_quality(torques, scene.gripper.max_holding_torque)
+
+    t = time.perf_counter()
+    footprint = footprint_from_cloud(observation.object_cloud, plane)
+    placements = sample_placements(scene.spec, footprint, rng, settings=settings.placements, com_object=com_object)
+    timings["placements_s"] = time.perf_counter() - t
+    log.info("grasp analysis: %d grasps (%d high-quality), COM %s (object frame), %d placements",
+             len(grasps.poses), int(high.sum()), np.round(com_object, 4).tolist(), len(placements))
+    return GraspAnalysis(camera_pose=camera_pose, scene_cloud=observation.scene_cloud,
+                         object_cloud=observation.object_cloud, table_plane=plane, grasps=grasps,
+                         com_object=com_object, mass_kg=obj.mass, torques=torques, high_quality=high,
+                         placements=tuple(placements), timings_s=timings)
