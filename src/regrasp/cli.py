@@ -1,4 +1,4 @@
-"""Command line: `regrasp inspect SCENE`, `regrasp motion QUERY -o PATH`.
+"""Command line: `regrasp demo | plan | check | motion | inspect | grasps`.
 
 Only this module prints; the library logs. `-q` silences progress, `-v` shows debug logs.
 Exit codes: 0 success, 1 the problem has no answer (unsolved query), 2 bad input.
@@ -89,11 +89,95 @@ def _motion(args: argparse.Namespace) -> int:
     return 0 if result.solved else 1
 
 
+def _settings(args: argparse.Namespace):
+    from .analysis import AnalysisSettings  # noqa: PLC0415
+    from .planner import RegraspSettings  # noqa: PLC0415
+
+    return RegraspSettings(planner=args.planner, analysis=AnalysisSettings(com=args.com))
+
+
+def _plan_scene(scene_path: Path, output: Path, args: argparse.Namespace) -> int:
+    from .io import load_scene, write_plan  # noqa: PLC0415
+    from .planner import RegraspPlanner  # noqa: PLC0415
+
+    spec = load_scene(scene_path)
+    planner = RegraspPlanner(spec, settings=_settings(args))
+    progress = None if args.quiet else (lambda msg: print(f"  {msg}", file=sys.stderr))
+    plan = planner.plan(seed=args.seed, time_limit_s=args.time_limit, progress=progress)
+    write_plan(plan, output)
+    st = plan.stats
+    if not args.quiet:
+        kinds = " ".join(seg.action for seg in plan.segments)
+        print(f"{spec.name}: {plan.status.value} in {st['planning_time_s']:.2f} s, "
+              f"{st['task_replans']} task re-plans, {st['motion_queries']} motion queries -> {output}")
+        if plan.reason:
+            print(f"  reason: {plan.reason}")
+        if kinds:
+            print(f"  segments: {kinds}")
+        for warning in st.get("warnings", ()):
+            print(f"  warning: {warning}")
+    return 0 if plan.status.value == "solved" else 1
+
+
+def _plan(args: argparse.Namespace) -> int:
+    from .data import resolve_scene  # noqa: PLC0415
+
+    return _plan_scene(resolve_scene(args.scene), Path(args.output), args)
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from .check import check_files  # noqa: PLC0415
+    from .data import BUILTIN_SCENES  # noqa: PLC0415
+
+    scene = BUILTIN_SCENES["demo"]
+    output = Path(args.output)
+    code = _plan_scene(scene, output, args)
+    if code == 0:
+        report = check_files(scene, output)
+        print(f"check: {'no violation' if report.ok else f'{len(report.violations)} violation(s)'}")
+        if not report.ok:
+            print(report.format())
+            return 1
+    return code
+
+
+def _check(args: argparse.Namespace) -> int:
+    from .check import check_files  # noqa: PLC0415
+    from .data import resolve_scene  # noqa: PLC0415
+
+    report = check_files(resolve_scene(args.scene), args.plan, true_com=not args.no_true_com)
+    print(report.format())
+    return 0 if report.ok else 1
+
+
+def _planning_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--planner", choices=("regrasp", "direct", "mtg"), default="regrasp",
+                   help="regrasp (the MDP), direct (no rearrangement baseline) or mtg (mode transition graph)")
+    p.add_argument("--com", choices=("geometric", "oracle"), default="geometric",
+                   help="centre-of-mass predictor: geometric (table-completed cloud) or oracle (truth + 5 mm noise)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (the same seed gives the same plan)")
+    p.add_argument("--time-limit", type=float, default=60.0, help="seconds for the whole plan")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="regrasp", description="Multi-modal regrasp planning for stable manipulation.")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("demo", help="plan the built-in demo scene end to end, write and check the plan")
+    p.add_argument("-o", "--output", default="demo.plan.json")
+    _planning_flags(p)
+    p.set_defaults(run=_demo)
+    p = sub.add_parser("plan", help="plan a regrasp.scene/1 file into a regrasp.plan/1 file")
+    p.add_argument("scene", help="a scene file, or a built-in scene name (demo)")
+    p.add_argument("-o", "--output", required=True)
+    _planning_flags(p)
+    p.set_defaults(run=_plan)
+    p = sub.add_parser("check", help="verify every FORMATS.md property of a plan against its scene")
+    p.add_argument("scene")
+    p.add_argument("plan")
+    p.add_argument("--no-true-com", action="store_true", help="do not report the torques the true COM causes")
+    p.set_defaults(run=_check)
     p = sub.add_parser("inspect", help="summarise a scene or query file and check its q_init")
     p.add_argument("file", help="a regrasp.scene/1 or regrasp.query/1 file, or a built-in scene name (demo)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")

@@ -256,6 +256,10 @@ class MotionPlanner:
             if isinstance(constraint, ManifoldConstraint) and constraint.kind is not ConstraintKind.NONE:
                 grasp = constraint.grasp
                 held = held_object
+                if held is None and self.scene.object is not None:
+                    raise InvalidArgumentError(
+                        "held_object", "the scene has an object: say whether it is held (held_object=scene.object) "
+                        "— a constrained motion with the object left behind is ambiguous")
         constrained = not (isinstance(manifold_constraint, ManifoldConstraint) and manifold_constraint.kind is ConstraintKind.NONE)
         if situation is None:
             if isinstance(manifold_constraint, ManifoldConstraint) and manifold_constraint.kind is ConstraintKind.SLIDE:

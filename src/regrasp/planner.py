@@ -149,8 +149,31 @@ class _Run:
                           perception_time_s={k: round(v, 4) for k, v in analysis.timings_s.items()})
         self.say(f"grasp analysis: {len(analysis.grasps.poses)} grasps, {int(analysis.high_quality.sum())} high-quality")
         if len(analysis.grasps.poses) == 0:
-            return self.finish(t0, PlanStatus.INFEASIBLE, (), "the grasp predictor found no grasp on the object")
+            opening = self.scene.robot.gripper.max_opening_m if self.scene.robot.gripper else float("nan")
+            return self.finish(t0, PlanStatus.INFEASIBLE, (), "the grasp predictor found no grasp on the object "
+                               f"(nothing fits the gripper's {opening * 100:.1f} cm opening with friction "
+                               f"{obj.friction})")
+        blocked = self.goal_obstructions()
+        if blocked:
+            return self.finish(t0, PlanStatus.INFEASIBLE, (), "the goal placement overlaps "
+                               f"{', '.join(sorted(blocked))}: the object cannot rest there")
         placements = self.placements(analysis)
+        if self.settings.planner != "direct":
+            # cheap first: without a liftable high-quality grasp at the goal nothing can
+            # succeed, and that is known from the goal's pairs alone
+            probe_settings = replace(self.settings.intersections,
+                                     time_limit_s=min(self.settings.intersections.time_limit_s,
+                                                      max(0.5, self.remaining() * 0.25)))
+            probe = sample_intersections(self.scene, analysis.grasps.poses, analysis.high_quality, analysis.torques,
+                                         placements[:2], rng=np.random.default_rng(self.rng.integers(2**63)),
+                                         settings=probe_settings)
+            if not any(i.liftable and i.placement_id == probe.goal_placement for i in probe.items):
+                why = ("no high-quality grasp is reachable and collision-free at the goal placement"
+                       if not probe.stats.budget_exhausted else "time ran out checking the goal placement")
+                status = PlanStatus.INFEASIBLE if not probe.stats.budget_exhausted else PlanStatus.TIMEOUT
+                self.stats["intersections"] = {"placements": 2, "pairs_tried": probe.stats.pairs_tried,
+                                               "reachable": len(probe.items), "time_s": round(probe.stats.time_s, 3)}
+                return self.finish(t0, status, (), why)
         budget = max(0.5, self.remaining() * self.settings.intersection_share)
         inter_settings = replace(self.settings.intersections, time_limit_s=min(self.settings.intersections.time_limit_s, budget))
         inter = sample_intersections(self.scene, analysis.grasps.poses, analysis.high_quality, analysis.torques,
@@ -168,6 +191,15 @@ class _Run:
             return self.finish(t0, PlanStatus.INFEASIBLE, (),
                                "no high-quality grasp is reachable and collision-free at the goal placement")
         return self.task_loop(t0, inter)
+
+    def goal_obstructions(self) -> set[str]:
+        """Obstacles the object would intersect at its goal (exact geometry; the table is allowed)."""
+        checker = self.motion._fresh_checker()
+        obj = self.scene.object
+        checker.set_object(obj.parts, obj.name)
+        checker.place_object(obj.goal)
+        checker.set_situation(Situation.GRASPING)  # fingers may touch the object; only object-env matters here
+        return {c.second for c in checker.contacts(self.scene.q_init) if c.kind == "object-env"}
 
     def placements(self, analysis: GraspAnalysis) -> list[Transform]:
         """Start, goal, then placements near the start (a short slide away), then far ones."""
