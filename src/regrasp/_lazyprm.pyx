@@ -324,6 +324,8 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
         double escape_distance_m
         double escape_step_m
         cbool lazy_trees
+        double unknown_edge_factor
+        double absorb_spacing
 
     cdef cppclass PlanStats:
         long long collision_checks
@@ -426,7 +428,8 @@ cdef class LazyPRM:
                   double tolerance, int max_newton, int k_neighbors, double max_edge, int batch, int shortcut_rounds,
                   double tree_range, double tree_range_constrained, int tree_rounds, double min_extension,
                   bint partial_extension, double batch_growth, int lazy_routes_per_round,
-                  double escape_distance_m, double escape_step_m, bint lazy_trees):
+                  double escape_distance_m, double escape_step_m, bint lazy_trees, double unknown_edge_factor,
+                  double absorb_spacing):
         """Set every planner setting (validated in `regrasp.motion.PlannerSettings`)."""
         vals = dict(resolution_m=resolution_m, max_step=max_step, interp_step=interp_step, stray_factor=stray_factor,
                     tolerance=tolerance, max_edge=max_edge, tree_range=tree_range,
@@ -453,6 +456,11 @@ cdef class LazyPRM:
             raise ValueError(f"escape_step_m must be > 0, got {escape_step_m}")
         s.escape_distance_m, s.escape_step_m = escape_distance_m, escape_step_m
         s.lazy_trees = lazy_trees
+        if not (np.isfinite(unknown_edge_factor) and unknown_edge_factor >= 1.0):
+            raise ValueError(f"unknown_edge_factor must be >= 1, got {unknown_edge_factor}")
+        if not (np.isfinite(absorb_spacing) and absorb_spacing > 0):
+            raise ValueError(f"absorb_spacing must be > 0, got {absorb_spacing}")
+        s.unknown_edge_factor, s.absorb_spacing = unknown_edge_factor, absorb_spacing
 
     def set_constraint(self, int kind, int body=0, T_body_object=None, double z0=0.0, up_in_object=(0.0, 0.0, 1.0),
                        user=None):

@@ -150,6 +150,24 @@ def _check(args: argparse.Namespace) -> int:
     return 0 if report.ok else 1
 
 
+def _grasps(args: argparse.Namespace) -> int:
+    from .analysis import AnalysisSettings, analyze  # noqa: PLC0415
+    from .data import resolve_scene  # noqa: PLC0415
+    from .io import load_scene  # noqa: PLC0415
+    from .scene import Scene  # noqa: PLC0415
+    from .viz import plot_grasp_analysis  # noqa: PLC0415
+
+    spec = load_scene(resolve_scene(args.scene))
+    scene = Scene.from_spec(spec)
+    analysis = analyze(scene, np.random.default_rng(args.seed), settings=AnalysisSettings(com=args.com))
+    out = plot_grasp_analysis(analysis, spec.object.start, args.output, max_grasps=args.max_grasps,
+                              title=scene.name, color_by=args.color_by,
+                              max_holding_torque_nm=scene.gripper.max_holding_torque)
+    if not args.quiet:
+        print(f"{out}: {len(analysis.grasps)} grasps, {int(analysis.high_quality.sum())} high-quality")
+    return 0
+
+
 def _planning_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--planner", choices=("regrasp", "direct", "mtg"), default="regrasp",
                    help="regrasp (the MDP), direct (no rearrangement baseline) or mtg (mode transition graph)")
@@ -173,6 +191,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True)
     _planning_flags(p)
     p.set_defaults(run=_plan)
+    p = sub.add_parser("grasps", help="draw a scene's grasp analysis (cloud, predicted COM, grasps by quality)")
+    p.add_argument("scene", help="a scene file, or a built-in scene name (demo)")
+    p.add_argument("-o", "--output", required=True, help="image file: .png, .svg or .pdf")
+    p.add_argument("--com", choices=("geometric", "oracle"), default="geometric", help="centre-of-mass predictor")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the simulated camera and grasp sampling")
+    p.add_argument("--max-grasps", type=int, default=150, help="at most this many grasp glyphs")
+    p.add_argument("--color-by", choices=("quality", "torque"), default="quality")
+    p.set_defaults(run=_grasps)
     p = sub.add_parser("check", help="verify every FORMATS.md property of a plan against its scene")
     p.add_argument("scene")
     p.add_argument("plan")

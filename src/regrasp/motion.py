@@ -64,6 +64,10 @@ class PlannerSettings:
     escape_step_m: their step (m).
     lazy_trees: tree edges are collision-checked only when a route between the trees
         uses them (as the roadmap's edges are); False checks each as it is added.
+    unknown_edge_factor: search cost of an unchecked edge per unit length (>= 1), so
+        that routes already proven are reused before new ones are tried.
+    absorb_spacing: a solved path enters the roadmap as validated edges with a vertex
+        about this often (rad), for the next query on the manifold.
     """
 
     resolution_m: float = 0.01
@@ -86,6 +90,8 @@ class PlannerSettings:
     escape_distance_m: float = 0.25
     escape_step_m: float = 0.01
     lazy_trees: bool = True
+    unknown_edge_factor: float = 6.0
+    absorb_spacing: float = 0.3
 
     def __post_init__(self) -> None:
         for name in ("resolution_m", "max_step", "interp_step", "stray_factor", "tolerance", "max_edge", "tree_range",
@@ -328,11 +334,10 @@ class MotionPlanner:
             r = manifold.prm.residual(q)
             if r > START_TOLERANCE_M:
                 return f"{name} is off the user constraint: |F| = {r:.3g} (limit {START_TOLERANCE_M:g})"
-        contacts = manifold.checker.contacts(q)
-        if contacts:
-            pairs = ", ".join(f"{k.first}/{k.second}" for k in contacts[:4])
-            return f"{name} is in collision: {pairs}"
-        return None
+        if manifold.checker.is_valid(q):
+            return None
+        pairs = ", ".join(f"{k.first}/{k.second}" for k in manifold.checker.contacts(q)[:4])
+        return f"{name} is in collision: {pairs}"
 
     def _early(self, status: PathStatus, reason: str, t0: float) -> MotionResult:
         return MotionResult(status=status, path=np.zeros((0, self.scene.robot.nq)),

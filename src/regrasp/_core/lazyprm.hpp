@@ -94,6 +94,8 @@ struct PlannerSettings {
   double escape_distance_m = 0.25;   // Cartesian escape from the query's ends (0: off)
   double escape_step_m = 0.01;       // its step
   bool lazy_trees = true;            // tree edges are checked only when a route uses them
+  double unknown_edge_factor = 1.5;  // search cost of an unchecked edge, per unit length
+  double absorb_spacing = 0.3;       // a solved path enters the roadmap with a vertex this often (rad)
 };
 
 struct PlanStats {
@@ -155,41 +157,10 @@ class LazyPRM {
     query_vertex.clear();
   }
 
-  // Query vertices and their edges are removed; the rest of the roadmap stays.
-  void clear_query() {
-    bool any = false;
-    for (char c : query_vertex) any |= c != 0;
-    if (!any) return;
-    std::vector<int> remap(num_vertices(), -1);
-    std::vector<double> nv;
-    std::vector<char> ns;
-    int n = 0;
-    for (int i = 0; i < num_vertices(); ++i) {
-      if (query_vertex[i]) continue;
-      remap[i] = n++;
-      nv.insert(nv.end(), vertex(i), vertex(i) + nq);
-      ns.push_back(vstate[i]);
-    }
-    std::vector<EdgeData> ne;
-    for (auto& e : edges) {
-      if (remap[e.a] < 0 || remap[e.b] < 0) continue;
-      EdgeData d = e;
-      d.a = remap[e.a];
-      d.b = remap[e.b];
-      ne.push_back(std::move(d));
-    }
-    verts.swap(nv);
-    vstate.swap(ns);
-    edges.swap(ne);
-    query_vertex.assign(n, 0);
-    adj.assign(n, {});
-    for (int id = 0; id < (int)edges.size(); ++id) {
-      const auto& e = edges[id];
-      double c = dist(vertex(e.a), vertex(e.b));
-      adj[e.a].push_back(Edge{e.b, c, id});
-      adj[e.b].push_back(Edge{e.a, c, id});
-    }
-  }
+  // The last query's start and goal become ordinary roadmap vertices (they are valid
+  // states, and the validated edges that hang off them are what the next query on this
+  // manifold reuses); the next query adds its own.
+  void clear_query() { std::fill(query_vertex.begin(), query_vertex.end(), 0); }
 
   double dist(const double* a, const double* b) const {
     double s = 0.0;
@@ -359,7 +330,8 @@ class LazyPRM {
       if (v == g) break;
       for (const Edge& e : adj[v]) {
         if (edges[e.id].state == INVALID || vstate[e.to] == INVALID) continue;
-        const double c = gcost[v] + e.cost;
+        // unchecked edges cost more: reuse what earlier searches proved, try the rest after
+        const double c = gcost[v] + e.cost * (edges[e.id].state == VALID ? 1.0 : settings.unknown_edge_factor);
         if (c < gcost[e.to]) {
           gcost[e.to] = c;
           parent[e.to] = v;
@@ -381,7 +353,10 @@ class LazyPRM {
   }
 
   // Validate a route lazily: vertices first, then edges from both ends inward.
+  bool route_was_known_ = false;  // every edge of the last validated route was proven before it
+
   bool validate(const std::vector<int>& route, const std::chrono::steady_clock::time_point& deadline) {
+    route_was_known_ = true;
     for (int v : route) {
       if (vstate[v] == UNKNOWN) vstate[v] = world->valid(vertex(v)) ? VALID : INVALID;
       if (vstate[v] == INVALID) return false;
@@ -394,6 +369,7 @@ class LazyPRM {
       if (id < 0) return false;
       EdgeData& e = edges[id];
       if (e.state == VALID) continue;
+      route_was_known_ = false;
       if (std::chrono::steady_clock::now() > deadline) return false;
       const bool ok = steer(vertex(e.a), vertex(e.b), buf, deadline);
       if (!ok) {
@@ -707,6 +683,31 @@ class LazyPRM {
     }
   }
 
+
+  // A solved path becomes a chain of validated roadmap edges, so the next query on this
+  // manifold finds it at once (the shortcut path is shorter than the route it came from).
+  void absorb(const std::vector<double>& path, int s, int g) {
+    const int n = (int)path.size() / nq;
+    if (n < 2) return;
+    int last = s;
+    std::vector<double> interior;
+    double since = 0.0;
+    for (int k = 1; k < n; ++k) {
+      const double* q = &path[(size_t)k * nq];
+      since += dist(&path[(size_t)(k - 1) * nq], q);
+      const bool end = k == n - 1;
+      if (!end && since < settings.absorb_spacing) {
+        interior.insert(interior.end(), q, q + nq);
+        continue;
+      }
+      const int v = end ? g : add_vertex(q, VALID, false);
+      add_valid_edge(last, v, interior);
+      interior.clear();
+      since = 0.0;
+      last = v;
+    }
+  }
+
   // ---------------------------------------------------------------- query
   int plan(const double* start, const double* goal, double time_limit_s, unsigned long long seed,
            std::vector<double>& path, PlanStats& st) {
@@ -731,21 +732,16 @@ class LazyPRM {
     connect(s);
     const int g = add_vertex(goal, VALID, true);
     connect(g);
-    // the direct connection first: free queries are often one edge
-    {
-      std::vector<double> buf;
-      if (steer(start, goal, buf, deadline)) {
-        path.assign(start, start + nq);
-        path.insert(path.end(), buf.begin(), buf.end());
-        return finish(STATUS_SOLVED);
-      }
-    }
+    // the direct connection is one more lazy edge: the search tries it first (it is the
+    // shortest), and only once per pair of ends
+    bool linked_sg = false;
+    for (const Edge& e : adj[s]) linked_sg |= e.to == g;
+    if (!linked_sg) add_lazy_edge(s, g);
     std::vector<int> route;
     Tree ts, tg;
     ts.nodes.push_back(s);
     tg.nodes.push_back(g);
-    seed_escapes(ts, s, deadline);
-    seed_escapes(tg, g, deadline);
+    bool escaped = false;  // escapes are grown only when the roadmap cannot answer
     auto emit = [&](const std::vector<int>& r) {
       path.assign(start, start + nq);
       for (size_t k = 0; k + 1 < r.size(); ++k) append_edge(r[k], r[k + 1], path);
@@ -755,7 +751,10 @@ class LazyPRM {
         if (dist(&path[k * nq], &unique[unique.size() - nq]) > 1e-12)
           unique.insert(unique.end(), path.begin() + k * nq, path.begin() + (k + 1) * nq);
       path.swap(unique);
-      shortcut(path, deadline);
+      if (!route_was_known_) {  // a route proven earlier was shortcut and absorbed then
+        shortcut(path, deadline);
+        absorb(path, s, g);
+      }
     };
     double batch = settings.batch;
     size_t linked_s = 0, linked_g = 0;  // tree vertices already linked into the roadmap
@@ -777,8 +776,14 @@ class LazyPRM {
         }
       }
       // 2. grow trees from both ends into the roadmap; where they meet, check the route
+      if (!escaped) {
+        seed_escapes(ts, s, deadline);
+        seed_escapes(tg, g, deadline);
+        escaped = true;
+      }
       if (grow_trees(ts, tg, s, g, settings.tree_rounds, deadline, st, route)) {
         if (validate(route, deadline)) {
+          route_was_known_ = false;  // a new route between the trees, even if checked as it grew
           emit(route);
           link_trees();  // for the next query on this manifold
           return finish(STATUS_SOLVED);
