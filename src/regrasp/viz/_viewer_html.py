@@ -122,7 +122,7 @@ var meshes = D.meshes.map(function (m) {
       nrm[9 * i + 3 * k + d] = n[d];
     }
   }
-  return { name: m.name, part: m.part, body: m.body, v: v, t: t, pos: pos, nrm: nrm, count: nt * 3,
+  return { name: m.name, part: m.part, body: m.body, closed: !!m.c, v: v, t: t, pos: pos, nrm: nrm, count: nt * 3,
            color: D.colors[m.part] || [0.5, 0.5, 0.5] };
 });
 var NB = D.bodies, NF = D.frames;
@@ -139,7 +139,7 @@ var cam = {
   target: [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), Math.min(0.7, 0.5 * (lo[2] + hi[2]) + 0.05)],
   yaw: (P.yaw !== undefined ? +P.yaw : -62) * Math.PI / 180,
   pitch: (P.pitch !== undefined ? +P.pitch : 27) * Math.PI / 180,
-  dist: P.dist !== undefined ? +P.dist : 1.3 * Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) + 0.4
+  dist: P.dist !== undefined ? +P.dist : 1.2 * Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) + 0.4
 };
 function eye() {
   var c = Math.cos(cam.pitch);
@@ -238,10 +238,12 @@ function make2D() {
           sy[i] = (0.5 - (M[1] * x + M[5] * y + M[9] * z + M[13]) / cw * 0.5) * h;
           sz[i] = cw;
         }
-        var t = m.t;
+        var t = m.t, closed = !!m.closed;
         for (var k = 0; k < t.length; k += 3) {
           var a = t[k], b = t[k + 1], c = t[k + 2];
           if (!(ok[a] && ok[b] && ok[c])) continue;
+          // closed primitives are wound outward: drop their back faces (screen y points down)
+          if (closed && (sx[b] - sx[a]) * (sy[c] - sy[a]) - (sy[b] - sy[a]) * (sx[c] - sx[a]) > 0) continue;
           var n = [m.nrm[3 * k], m.nrm[3 * k + 1], m.nrm[3 * k + 2]];
           n = [R[0] * n[0] + R[4] * n[1] + R[8] * n[2], R[1] * n[0] + R[5] * n[1] + R[9] * n[2],
                R[2] * n[0] + R[6] * n[1] + R[10] * n[2]];

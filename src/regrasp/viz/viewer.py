@@ -156,8 +156,10 @@ def _transform(T: np.ndarray, v: np.ndarray) -> np.ndarray:
     return v @ T[:3, :3].T + T[:3, 3]
 
 
-def _mesh_entry(name: str, part: str, body: int, vertices: np.ndarray, triangles: np.ndarray) -> dict[str, Any]:
-    return {"name": name, "part": part, "body": body,
+def _mesh_entry(name: str, part: str, body: int, vertices: np.ndarray, triangles: np.ndarray,
+                closed: bool = False) -> dict[str, Any]:
+    """One mesh; `closed` (c) marks a closed, outward-wound primitive whose back faces may be culled."""
+    return {"name": name, "part": part, "body": body, "c": int(closed),
             "v": [round(float(x), _VERT_DIGITS) for x in np.asarray(vertices, dtype=float).reshape(-1)],
             "t": [int(i) for i in np.asarray(triangles, dtype=np.int64).reshape(-1)]}
 
@@ -216,12 +218,12 @@ def viewer_data(spec: "SceneSpec", plan: "Plan", robot: "RobotModel | None" = No
 
     meshes = []
     floor_v, floor_f = _box((6.0, 6.0, 0.01))
-    meshes.append(_mesh_entry("floor", "floor", -1, floor_v - [0, 0, 0.006], floor_f))
+    meshes.append(_mesh_entry("floor", "floor", -1, floor_v - [0, 0, 0.006], floor_f, True))
     table_v, table_f = _box(spec.table.size)
-    meshes.append(_mesh_entry("table", "table", -1, _transform(spec.table.pose, table_v), table_f))
+    meshes.append(_mesh_entry("table", "table", -1, _transform(spec.table.pose, table_v), table_f, True))
     for ob in spec.obstacles:
         v, f = decimate(*shape_mesh(ob.shape), max_triangles)
-        meshes.append(_mesh_entry(ob.name, "obstacle", -1, _transform(ob.pose, v), f))
+        meshes.append(_mesh_entry(ob.name, "obstacle", -1, _transform(ob.pose, v), f, not isinstance(ob.shape, Mesh)))
     from ..collision import coal_geometry_arrays  # noqa: PLC0415
 
     for gobj in geom.geometryObjects:
@@ -245,7 +247,8 @@ def viewer_data(spec: "SceneSpec", plan: "Plan", robot: "RobotModel | None" = No
     object_slot = slot[poses.shape[1] - 1]
     for k, part in enumerate(spec.object.parts):
         v, f = decimate(*shape_mesh(part.shape), max_triangles)
-        meshes.append(_mesh_entry(f"{spec.object.name}-{k}", "object", object_slot, _transform(part.pose, v), f))
+        meshes.append(_mesh_entry(f"{spec.object.name}-{k}", "object", object_slot, _transform(part.pose, v), f,
+                                  not isinstance(part.shape, Mesh)))
 
     flat = [x for frame in poses for b in moving for x in _pose7(frame[b])]
     everything = np.vstack([np.array(m["v"]).reshape(-1, 3) for m in meshes if m["part"] in ("table", "obstacle")]
