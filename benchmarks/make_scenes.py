@@ -65,7 +65,11 @@ SCENES: tuple[tuple[str, str, str], ...] = tuple(
     + [(f"random-{o}", o, "random") for o in RANDOM])
 
 #: Per scene, the attempt that passed `--verify` for seed 0.
-ATTEMPTS: dict[str, int] = {}
+ATTEMPTS: dict[str, int] = {
+    "rearrange-hammer": 4, "rearrange-pan": 0, "rearrange-microphone": 1, "rearrange-level": 2,
+    "random-candy-bar": 0, "random-tissue-box": 0, "random-cereal": 1, "random-can": 0, "random-dispenser": 0,
+    "random-remote": 0,
+}
 
 ROBOT = {
     "name": "fetch",

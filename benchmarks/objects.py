@@ -119,11 +119,11 @@ def level() -> dict:
 
 
 def wrench() -> dict:
-    """A combination wrench: shaft (50 g), open-end head (50 g) at +x, ring end (20 g) at -x."""
+    """A large combination wrench (2.2 cm thick, as modelled for the 10 cm gripper): shaft (50 g), open-end head (50 g) at +x, ring end (20 g) at -x."""
     return _object("wrench", [
-        box((0.15, 0.022, 0.014), 0.05),
-        box((0.045, 0.052, 0.016), 0.05, x=0.0975),
-        cylinder(0.02, 0.016, 0.02, x=-0.095),
+        box((0.15, 0.022, 0.022), 0.05),
+        box((0.045, 0.052, 0.024), 0.05, x=0.0975),
+        cylinder(0.02, 0.022, 0.02, x=-0.095),
     ])
 
 
@@ -151,12 +151,12 @@ def can() -> dict:
 
 
 def caliper() -> dict:
-    """A steel vernier caliper lying flat: beam (60 g) along x, fixed jaws (50 g) at -x reaching
+    """A steel vernier caliper lying flat (its slider 2.6 cm thick): beam (60 g) along x, fixed jaws (50 g) at -x reaching
     toward -y, the slider with its display and jaws (70 g) next to them."""
     return _object("caliper", [
-        box((0.22, 0.02, 0.016), 0.06),
-        box((0.022, 0.07, 0.016), 0.05, x=-0.099, y=-0.025),
-        box((0.05, 0.06, 0.02), 0.07, x=-0.05, y=-0.01),
+        box((0.22, 0.02, 0.022), 0.06),
+        box((0.022, 0.07, 0.022), 0.05, x=-0.099, y=-0.025),
+        box((0.05, 0.06, 0.026), 0.07, x=-0.05, y=-0.01),
     ])
 
 
