@@ -158,7 +158,17 @@ def test_bad_plans_are_refused(demo, hand_plan, tmp_path):
 # --------------------------------------------------------------------------- in a browser
 
 def read_png(path: Path) -> np.ndarray:
-    """(H, W, 3) uint8 pixels of an 8-bit, non-interlaced RGB/RGBA PNG (what Chromium writes)."""
+    """(H, W, 3) uint8 pixels of a PNG: with Pillow when installed, else a small decoder
+    for 8-bit, non-interlaced RGB/RGBA (what Chromium writes)."""
+    try:
+        from PIL import Image
+    except ImportError:
+        return _decode_png(path)
+    with Image.open(path) as im:
+        return np.asarray(im.convert("RGB"))
+
+
+def _decode_png(path: Path) -> np.ndarray:
     raw = path.read_bytes()
     assert raw[:8] == PNG_SIGNATURE, "not a PNG file"
     pos, idat, head = 8, b"", None
