@@ -141,6 +141,10 @@ var cam = {
   pitch: (P.pitch !== undefined ? +P.pitch : 27) * Math.PI / 180,
   dist: P.dist !== undefined ? +P.dist : 1.2 * Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) + 0.4
 };
+if (P.target) {
+  var tg = P.target.split(",").map(Number);
+  if (tg.length === 3 && tg.every(isFinite)) cam.target = tg;
+}
 function eye() {
   var c = Math.cos(cam.pitch);
   return [cam.target[0] + cam.dist * c * Math.cos(cam.yaw), cam.target[1] + cam.dist * c * Math.sin(cam.yaw),

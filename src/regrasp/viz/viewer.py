@@ -21,7 +21,7 @@ obstacles blue, table brown.
 
 The URL hash sets the initial state, for screenshots and tests: ``#frame=12``,
 ``renderer=2d`` (force the fallback), ``only=robot`` (draw the robot alone),
-``yaw=…&pitch=…&dist=…`` (degrees, metres). The page exposes
+``yaw=…&pitch=…&dist=…&target=x,y,z`` (degrees, metres), ``play`` (start playing). The page exposes
 ``window.regraspViewer = {setFrame(i), frameCount, frame, ready, renderer}``
 and writes ``ready`` into ``document.title`` once drawn.
 """
