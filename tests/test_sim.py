@@ -65,9 +65,15 @@ def test_holding_limit_follows_max_holding_torque(cereal, hammer):
         assert above.delta_r > 0.05, spec.name
 
 
-def test_hammer_by_the_handle_falls_out_of_the_grip(hammer):
+def test_hammer_by_the_handle_swings_and_a_slippery_one_falls(hammer):
     handle = stability(hammer, top_grasp(0.0, 0.016), duration_s=3.0)  # τ ≈ 6.6 × the limit
-    assert handle.delta_r > 1.0 and handle.fell and handle.stability < 1.0
+    assert handle.delta_r > 1.0 and handle.stability < 1.0 and handle.com_drop_m > 0.05
+    assert not handle.fell and handle.max_slip_m < 0.01  # it pivots between the pads
+    # 2·μ·F = 12 N of friction cannot carry the 11.4 N hammer with margin: μ = 0.04 lets it slide out.
+    slippery = dataclasses.replace(hammer, object=dataclasses.replace(hammer.object, friction=0.04))
+    com_x = float(true_center_of_mass(hammer.object)[0])
+    dropped = stability(slippery, top_grasp(com_x - 0.01, 0.016), duration_s=2.0)
+    assert dropped.fell and dropped.drop_m > 0.05
 
 
 def test_deterministic(hammer):

@@ -80,10 +80,13 @@ class StabilityResult:
     """What the stability test saw.
 
     `delta_r` is the angle (rad) the object turned relative to the gripper after the
-    table went away; `stability` = min(1/ΔR, STABILITY_CAP). `max_slip_m` is the largest
-    displacement of the object's centre of mass relative to the gripper after the table
-    went away, `drop_m` its largest fall (world z) relative to the gripper. `fell` is
-    true when at the end neither pad touches the object, or `drop_m` > 5 cm.
+    table went away; `stability` = min(1/ΔR, STABILITY_CAP). After the table went away,
+    `max_slip_m` is the largest displacement, relative to the gripper, of the object's
+    material point that sat at the grasp origin (between the pads) — sliding in the grip,
+    not swinging about it — and `drop_m` that point's largest fall (world z);
+    `com_displacement_m` / `com_drop_m` are the same for the centre of mass (they include
+    the swing). `fell` is true when at the end neither pad touches the object, or
+    `drop_m` > 5 cm (pulled down out of the fingers).
     `final_relative_pose` is the object's pose in the grasp frame at the end (compare
     `inverse(grasp)`), `gravity_torque` the FORMATS τ = m·g·|(a×ẑ)·(c−p)| of the grasp,
     `holding_torque` the model's nominal limit 2·μ_t·F, `torsional_friction` μ_t (m).
@@ -94,6 +97,8 @@ class StabilityResult:
     fell: bool
     max_slip_m: float
     drop_m: float
+    com_displacement_m: float
+    com_drop_m: float
     final_relative_pose: Transform
     gravity_torque: float
     holding_torque: float
@@ -206,7 +211,8 @@ def stability(spec: SceneSpec, grasp: Transform, *, object_pose: Transform | Non
     T_rel0 = invert(_pose(data, palm)) @ _pose(data, obj)
     com_local = data.xipos[obj] - data.xpos[obj]
     com_local = data.xmat[obj].reshape(3, 3).T @ com_local
-    trace, max_slip, drop = [(0.0, 0.0)], 0.0, 0.0
+    grip_local = invert(T_rel0)[:3, 3]  # the object point at the grasp origin, object frame
+    trace, max_slip, drop, com_disp, com_drop = [(0.0, 0.0)], 0.0, 0.0, 0.0, 0.0
     n = steps(duration_s)
     every = max(1, steps(0.01))
     for k in range(1, n + 1):
@@ -216,17 +222,19 @@ def stability(spec: SceneSpec, grasp: Transform, *, object_pose: Transform | Non
         T_palm = _pose(data, palm)
         T_rel = invert(T_palm) @ _pose(data, obj)
         trace.append((k * timestep, rotation_angle(T_rel0[:3, :3].T @ T_rel[:3, :3])))
-        c0 = T_rel0[:3, :3] @ com_local + T_rel0[:3, 3]
-        c1 = T_rel[:3, :3] @ com_local + T_rel[:3, 3]
-        d = T_palm[:3, :3] @ (c1 - c0)
+        d = T_palm[:3, :3] @ (T_rel[:3, :3] @ grip_local + T_rel[:3, 3])  # grasp point, was at 0
         max_slip = max(max_slip, float(np.linalg.norm(d)))
         drop = max(drop, float(-d[2]))
+        dc = T_palm[:3, :3] @ ((T_rel[:3, :3] - T_rel0[:3, :3]) @ com_local + T_rel[:3, 3] - T_rel0[:3, 3])
+        com_disp = max(com_disp, float(np.linalg.norm(dc)))
+        com_drop = max(com_drop, float(-dc[2]))
     delta_r = trace[-1][1]
     touching = _pad_contacts(model, data, obj, pads)
     fell = (not any(touching)) or drop > FALL_DROP_M
     stab = STABILITY_CAP if delta_r < 1.0 / STABILITY_CAP else 1.0 / delta_r
     return StabilityResult(
         delta_r=float(delta_r), stability=float(stab), fell=bool(fell), max_slip_m=max_slip, drop_m=drop,
+        com_displacement_m=com_disp, com_drop_m=com_drop,
         final_relative_pose=T_rel, gravity_torque=gravity_torque(spec, grasp, object_pose),
         holding_torque=2.0 * mu_t * force, torsional_friction=mu_t, pad_contacts_at_release=n_pads0,
         angle_trace=np.array(trace))
