@@ -19,7 +19,7 @@ from regrasp.geometry import pose_from_xyz_rpy  # noqa: E402
 from regrasp.io import load_scene  # noqa: E402
 from regrasp.perception import true_center_of_mass  # noqa: E402
 from regrasp.sim import STABILITY_CAP, build_model, gravity_torque, replay, stability  # noqa: E402
-from regrasp.sim.replay import build_scene_model  # noqa: E402
+from regrasp.sim.playback import build_scene_model  # noqa: E402
 from regrasp.specs import Box, Mesh, Part  # noqa: E402
 from regrasp.trajectory import PlanStatus  # noqa: E402
 

@@ -4,11 +4,12 @@
   away, and measure how far it turns in the gripper (ΔR; stability = 1/ΔR).
 - `replay`: kinematic replay of a plan, reporting object–obstacle contacts.
 
-`mujoco` is imported only when these run, so ``import regrasp.sim`` works without it.
+The implementations live in `regrasp.sim.hold` and `regrasp.sim.playback` (named
+apart from the functions, which the package re-exports). `mujoco` is imported only when these run, so ``import regrasp.sim`` works without it.
 """
 
-from .replay import ReplayContact, ReplayReport, SegmentReplay, replay
-from .stability import STABILITY_CAP, StabilityResult, build_model, gravity_torque, stability
+from .playback import ReplayContact, ReplayReport, SegmentReplay, replay
+from .hold import STABILITY_CAP, StabilityResult, build_model, gravity_torque, stability
 
 __all__ = ["STABILITY_CAP", "ReplayContact", "ReplayReport", "SegmentReplay", "StabilityResult", "build_model",
            "gravity_torque", "replay", "stability"]

@@ -35,8 +35,10 @@ is μ_t ≈ 0.4–1.1 mm, an equivalent patch radius r = 3·μ_t/(2·μ) ≈ 1�
 contact patch of hard fingertips. Pass `torsional_friction` to use your own μ_t.
 
 Why not flat box pads: MuJoCo's box–box collider puts up to four contact points at the
-corners of the overlap, and their *sliding* friction (μ·F·r with r ≈ 3 cm) holds
-≈ 2–4 N·m, an order of magnitude above every scene's limit — every grasp would hold.
+corners of the overlap, and their *sliding* friction (≈ μ·F·r per pad, r ≈ 1–3 cm)
+holds about 2 N·m: measured, the hammer held by box pads carries τ = 1.5 N·m (6.6× its
+limit) and only turns at 2.7 N·m, the cereal box holds 4× its limit — every grasp of the
+scenes would count as stable.
 The 2.6 cm × 6 cm pad boxes of the Fetch are kept as (contact-free) visuals and finger mass.
 """
 
