@@ -88,6 +88,14 @@ def test_stability_is_capped_when_nothing_turns(cereal):
     assert r.stability == STABILITY_CAP
 
 
+def test_a_grasp_wider_than_the_open_gripper_is_refused(cereal):
+    from regrasp.errors import InvalidArgumentError
+
+    across = pose_from_xyz_rpy([0.0, 0.0, 0.24], [0.0, np.pi / 2, np.pi / 2])  # closing along the 19 cm side
+    with pytest.raises(InvalidArgumentError, match="wide between the pads"):
+        stability(cereal, across)
+
+
 def test_model_mass_and_com_follow_the_parts(hammer, tmp_path):
     import mujoco
     import trimesh

@@ -183,6 +183,12 @@ def stability(spec: SceneSpec, grasp: Transform, *, object_pose: Transform | Non
         if not (math.isfinite(value) and value >= 0) or (name != "settle_s" and value <= 0):
             raise InvalidArgumentError(name, "must be a positive finite number of seconds", value=value)
     del seed
+    from ..foliation.constraints import object_width_along  # noqa: PLC0415
+
+    width = object_width_along(spec.object.parts, np.asarray(grasp, dtype=float))
+    if width > 2 * HALF_OPENING_M:
+        raise InvalidArgumentError("grasp", f"the object is {100 * width:.1f} cm wide between the pads, which open "
+                                   f"to {200 * HALF_OPENING_M:.0f} cm", value=np.asarray(grasp).tolist())
     model, mu_t = build_model(spec, grasp, object_pose=object_pose, timestep=timestep,
                               torsional_friction=torsional_friction)
     data = mujoco.MjData(model)
