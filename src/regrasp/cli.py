@@ -168,6 +168,19 @@ def _grasps(args: argparse.Namespace) -> int:
     return 0
 
 
+def _view(args: argparse.Namespace) -> int:
+    from .data import resolve_scene  # noqa: PLC0415
+    from .io import load_scene, read_plan  # noqa: PLC0415
+    from .viz import write_viewer  # noqa: PLC0415
+
+    plan = read_plan(args.plan)
+    out = write_viewer(load_scene(resolve_scene(args.scene)), plan, args.output)
+    if not args.quiet:
+        frames = sum(len(s.path) for s in plan.segments)
+        print(f"{out}: {len(plan.segments)} segments, {frames} waypoints, {out.stat().st_size / 1e6:.2f} MB")
+    return 0
+
+
 def _planning_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--planner", choices=("regrasp", "direct", "mtg"), default="regrasp",
                    help="regrasp (the MDP), direct (no rearrangement baseline) or mtg (mode transition graph)")
@@ -199,6 +212,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-grasps", type=int, default=150, help="at most this many grasp glyphs")
     p.add_argument("--color-by", choices=("quality", "torque"), default="quality")
     p.set_defaults(run=_grasps)
+    p = sub.add_parser("view", help="write a self-contained HTML file that animates a plan in 3-D (offline)")
+    p.add_argument("scene", help="a scene file, or a built-in scene name (demo)")
+    p.add_argument("plan")
+    p.add_argument("-o", "--output", required=True, help="HTML file to write")
+    p.set_defaults(run=_view)
     p = sub.add_parser("check", help="verify every FORMATS.md property of a plan against its scene")
     p.add_argument("scene")
     p.add_argument("plan")

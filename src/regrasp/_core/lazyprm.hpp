@@ -321,7 +321,11 @@ class LazyPRM {
     using QE = std::pair<double, int>;
     std::priority_queue<QE, std::vector<QE>, std::greater<QE>> open;
     gcost[s] = 0.0;
-    open.emplace(dist(vertex(s), vertex(g)), s);
+    // weighted A*: unchecked edges cost `unknown_edge_factor` per unit length, so the
+    // Euclidean heuristic scaled by it keeps the search focused (at most that factor
+    // from the cheapest route, which shortcutting then straightens)
+    const double w = settings.unknown_edge_factor;
+    open.emplace(w * dist(vertex(s), vertex(g)), s);
     while (!open.empty()) {
       const int v = open.top().second;
       open.pop();
@@ -335,7 +339,7 @@ class LazyPRM {
         if (c < gcost[e.to]) {
           gcost[e.to] = c;
           parent[e.to] = v;
-          open.emplace(c + dist(vertex(e.to), vertex(g)), e.to);
+          open.emplace(c + w * dist(vertex(e.to), vertex(g)), e.to);
         }
       }
     }

@@ -8,5 +8,6 @@ missing install raises `VizDependencyError` naming the extra to install.
 from __future__ import annotations
 
 from .grasp_plot import FIGURE_SIZE_PX, VizDependencyError, plot_grasp_analysis
+from .viewer import write_viewer
 
-__all__ = ["FIGURE_SIZE_PX", "VizDependencyError", "plot_grasp_analysis"]
+__all__ = ["FIGURE_SIZE_PX", "VizDependencyError", "plot_grasp_analysis", "write_viewer"]
