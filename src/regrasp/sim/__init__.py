@@ -5,7 +5,8 @@
 - `replay`: kinematic replay of a plan, reporting object–obstacle contacts.
 
 The implementations live in `regrasp.sim.hold` and `regrasp.sim.playback` (named
-apart from the functions, which the package re-exports). `mujoco` is imported only when these run, so ``import regrasp.sim`` works without it.
+apart from the functions, which the package re-exports). `mujoco` is imported only
+when these run, so ``import regrasp.sim`` works without it.
 """
 
 from .playback import ReplayContact, ReplayReport, SegmentReplay, replay

@@ -69,14 +69,16 @@ def object_body(parts: Sequence[Part], T_world_object: Transform, friction: floa
     for i, part in enumerate(parts):
         geoms.append(f'<geom name="part{i}" {shape_geom(part.shape, f"part{i}", mesh_assets)} '
                      f'{pose_attrs(part.pose)} mass="{max(float(part.mass), 1e-9):.10g}" '
-                     f'friction="{friction:.6g} 0 0" condim="{condim}" contype="1" conaffinity="3" rgba="0.8 0.5 0.2 1"/>')
+                     f'friction="{friction:.6g} 0 0" condim="{condim}" contype="1" conaffinity="3" '
+                     'rgba="0.8 0.5 0.2 1"/>')
     return (f'<body name="{OBJECT_BODY}" {pose_attrs(T_world_object)}><freejoint name="object_free"/>'
             + "".join(geoms) + "</body>")
 
 
 def table_geom(table: TableSpec, friction: float) -> str:
     return (f'<geom name="{TABLE_GEOM}" type="box" size="{_f(0.5 * np.asarray(table.size))}" '
-            f'{pose_attrs(table.pose)} friction="{friction:.6g} 0 0" contype="1" conaffinity="1" rgba="0.6 0.6 0.6 1"/>')
+            f'{pose_attrs(table.pose)} friction="{friction:.6g} 0 0" contype="1" conaffinity="1" '
+            'rgba="0.6 0.6 0.6 1"/>')
 
 
 def obstacle_geoms(obstacles: Sequence[Obstacle], mesh_assets: list[str]) -> tuple[str, list[str]]:
