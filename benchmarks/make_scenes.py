@@ -34,6 +34,23 @@ on, until one passes (at most `--max-attempts`):
 
 It prints one line per attempt, then the attempts to paste into `ATTEMPTS` when they
 changed, and as its last line one JSON object with the per-scene results.
+
+Seed 0, one sequential `--verify --max-attempts 1` pass (2 shared cores): all twelve solved and
+pass the checker; every rearrange plan slides once; check = analysis + intersections (s):
+
+    scene                 start reach (HQ/liftable) goal liftable  plan_s  slide
+    rearrange-hammer      71 (0/0)                  34             11.1    1
+    rearrange-pan         35 (0/0)                  75             11.2    1
+    rearrange-microphone  45 (0/0)                  74             10.8    1
+    rearrange-level       16 (0/0)                  74             19.5    1
+    rearrange-wrench       3 (0/0)                  16             19.2    1
+    rearrange-caliper     38 (0/0)                  58              7.9    1
+    random-candy-bar     108 (56/56)                96             14.1    0
+    random-tissue-box     85 (40/40)                50             13.0    1
+    random-cereal         82 (42/42)                40             16.0    1
+    random-can            87 (51/51)                28              8.1    1
+    random-dispenser     149 (72/72)                76             10.0    0
+    random-remote        108 (54/54)                86              9.3    0
 """
 
 from __future__ import annotations
@@ -67,6 +84,7 @@ SCENES: tuple[tuple[str, str, str], ...] = tuple(
 #: Per scene, the attempt that passed `--verify` for seed 0.
 ATTEMPTS: dict[str, int] = {
     "rearrange-hammer": 4, "rearrange-pan": 0, "rearrange-microphone": 1, "rearrange-level": 2,
+    "rearrange-wrench": 0, "rearrange-caliper": 0,
     "random-candy-bar": 0, "random-tissue-box": 0, "random-cereal": 1, "random-can": 0, "random-dispenser": 0,
     "random-remote": 0,
 }
