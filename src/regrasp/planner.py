@@ -74,7 +74,7 @@ class RegraspSettings:
     near_radius_m: float = 0.25
     near_yaw_rad: float = math.pi
     far_placements: int = 4
-    motion_time_limit_s: float = 5.0
+    motion_time_limit_s: float = 10.0
     intersection_share: float = 0.5
 
     def __post_init__(self) -> None:

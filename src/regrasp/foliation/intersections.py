@@ -149,7 +149,9 @@ class _PairSolver:
         self.grasping = self._clone(Situation.GRASPING)
         self.on_table = self._clone(Situation.HOLDING_ON_TABLE)
         self.lifted = self._clone(Situation.HOLDING_LIFTED)
-        self.ik = IkSettings(restarts=s.ik_restarts)
+        # Tight: the motion planner requires a manifold's start and goal to agree within
+        # 1 mm / 1e-3 rad, and two IK solutions at the default tolerance can differ by twice it.
+        self.ik = IkSettings(restarts=s.ik_restarts, tolerance_m=1e-5, tolerance_rad=1e-5)
         self.retreat = translation(-s.approach_distance_m, 0.0, 0.0)
         self.raise_ = translation(0.0, 0.0, s.lift_height_m)
         self.hand = HandCheck(self.robot, self.data, scene.table, scene.obstacles, self.parts)
@@ -191,7 +193,8 @@ class _PairSolver:
         t0 = time.perf_counter()
         try:
             release = cartesian_path(self.robot, self.data, q, self.retreat, world_frame=False,
-                                     step_m=self.settings.cartesian_step_m, max_joint_step=self.settings.max_joint_step)
+                                     step_m=self.settings.cartesian_step_m, max_joint_step=self.settings.max_joint_step,
+                                     settings=self.ik)
         except KinematicsError:
             return None
         finally:
@@ -215,7 +218,7 @@ class _PairSolver:
             try:
                 path = cartesian_path(self.robot, self.data, q, self.raise_, world_frame=True,
                                       step_m=self.settings.cartesian_step_m,
-                                      max_joint_step=self.settings.max_joint_step)
+                                      max_joint_step=self.settings.max_joint_step, settings=self.ik)
             except KinematicsError:
                 return None
             if not self.on_table.is_valid(path[0]):
