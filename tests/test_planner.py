@@ -52,11 +52,20 @@ def test_rearrange_scenes_slide_then_regrasp_and_pass_the_checker(scene: str) ->
 
 
 @needs_shared
-def test_a_direct_scene_is_planned_without_a_slide() -> None:
-    spec, plan = _plan("direct-can")
+@pytest.mark.parametrize("scene", ["direct-can", "direct-cereal"])
+def test_a_direct_scene_is_planned_without_a_slide(scene: str) -> None:
+    spec, plan = _plan(scene)
     assert plan.status is PlanStatus.SOLVED, plan.reason
     assert "slide" not in _actions(plan)
     assert _actions(plan)[-2:] == ["place", "release"]
+    assert check_plan(spec, plan).ok
+
+
+@needs_shared
+def test_the_default_geometric_com_plans_a_uniform_rearrange_scene() -> None:
+    spec, plan = _plan("rearrange-bar-box", com="geometric")
+    assert plan.status is PlanStatus.SOLVED, plan.reason
+    assert "slide" in _actions(plan)
     assert check_plan(spec, plan).ok
 
 
