@@ -101,7 +101,11 @@ def _solve_from(robot: RobotModel, data: pin.Data, fid: int, target_ee: pin.SE3,
         biggest = np.max(np.abs(dq))
         if biggest > s.max_step:
             dq *= s.max_step / biggest
-        q = np.clip(q + dq, lower, upper)
+        q = q + dq
+        # bounded joints stop at their limits; continuous ones turn freely and are
+        # wrapped into [-π, π) (a clip there would pin IK to ±π)
+        q[~robot.continuous] = np.clip(q[~robot.continuous], lower[~robot.continuous], upper[~robot.continuous])
+        q[robot.continuous] = (q[robot.continuous] + math.pi) % (2 * math.pi) - math.pi
     return None
 
 

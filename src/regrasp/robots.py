@@ -13,6 +13,7 @@ continuous joints, plus the finger joints) is derived with `RobotModel.configura
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import xml.etree.ElementTree as ET
@@ -104,25 +105,37 @@ class RobotModel:
     def gripper_joint_ids(self) -> list[int]:
         return [] if self.gripper is None else [self.model.getJointId(n) for n in self.gripper.joint_names]
 
+    @functools.cached_property
+    def _q_layout(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Index maps from planning values into Pinocchio's q (built once: the IK hot path)."""
+        single_src, single_dst, double_src, double_dst = [], [], [], []
+        for i, jid in enumerate(self.joint_ids()):
+            joint = self.model.joints[jid]
+            if joint.nq == 2:
+                double_src.append(i)
+                double_dst.append(joint.idx_q)
+            else:
+                single_src.append(i)
+                single_dst.append(joint.idx_q)
+        grip = [self.model.joints[j].idx_q for j in self.gripper_joint_ids()]
+        as_int = lambda v: np.asarray(v, dtype=np.int64)  # noqa: E731
+        return as_int(single_src), as_int(single_dst), as_int(double_src), as_int(double_dst), as_int(grip)
+
     def configuration(self, q: np.ndarray, opening_m: float | None = None) -> np.ndarray:
         """Pinocchio configuration of a planning vector and a gripper opening (m).
 
         `opening_m=None` means fully open.
         """
         q = np.asarray(q, dtype=float)
+        single_src, single_dst, double_src, double_dst, grip = self._q_layout
         out = pin.neutral(self.model)
-        for value, jid in zip(q, self.joint_ids()):
-            joint = self.model.joints[jid]
-            if joint.nq == 2:
-                out[joint.idx_q] = math.cos(value)
-                out[joint.idx_q + 1] = math.sin(value)
-            else:
-                out[joint.idx_q] = value
-        if self.gripper is not None:
+        out[single_dst] = q[single_src]
+        angles = q[double_src]
+        out[double_dst] = np.cos(angles)
+        out[double_dst + 1] = np.sin(angles)
+        if self.gripper is not None and len(grip):
             opening = self.gripper.max_opening_m if opening_m is None else opening_m
-            g = self.gripper.joint_value(opening)
-            for jid in self.gripper_joint_ids():
-                out[self.model.joints[jid].idx_q] = g
+            out[grip] = self.gripper.joint_value(opening)
         return out
 
     def check_vector(self, q: Sequence[float], name: str = "q", *, limits: bool = True,
