@@ -9,6 +9,7 @@ At run time the extension finds `libcoal.so` through an rpath relative to itself
 from __future__ import annotations
 
 import os
+import sys
 import sysconfig
 from pathlib import Path
 
@@ -17,8 +18,19 @@ from Cython.Build import cythonize
 from setuptools import Extension, setup
 
 
+def _has_headers(prefix: Path) -> bool:
+    return (prefix / "include" / "coal" / "collision.h").is_file() and \
+        (prefix / "include" / "eigen3" / "Eigen" / "Dense").is_file()
+
+
 def _cmeel_prefix() -> Path:
-    candidates = []
+    """The cmeel prefix holding both Coal's and Eigen's headers.
+
+    Searched along sys.path in order, so pip's isolated build environment (which has the
+    build requirements coal and cmeel-eigen) wins over a target environment that has
+    coal installed but not cmeel-eigen.
+    """
+    candidates = [Path(entry) / "cmeel.prefix" for entry in sys.path if entry]
     for key in ("purelib", "platlib"):
         candidates.append(Path(sysconfig.get_paths()[key]) / "cmeel.prefix")
     try:
@@ -28,11 +40,11 @@ def _cmeel_prefix() -> Path:
     except ImportError:
         pass
     for c in candidates:
-        if (c / "include" / "coal" / "collision.h").is_file():
+        if _has_headers(c):
             return c
     raise RuntimeError(
-        "Coal headers not found: install the build requirements (pip install coal cmeel-eigen) "
-        f"or build with build isolation; looked in {[str(c) for c in candidates]}"
+        "Coal and Eigen headers not found in one cmeel prefix: install the build requirements "
+        f"(pip install coal cmeel-eigen) or build with build isolation; looked in {[str(c) for c in candidates]}"
     )
 
 

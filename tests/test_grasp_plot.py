@@ -171,6 +171,9 @@ def test_importing_regrasp_does_not_import_matplotlib():
 
     code = ("import sys, regrasp, regrasp.planner, regrasp.viz; "
             "sys.exit(1 if any(m.split('.')[0] == 'matplotlib' for m in sys.modules) else 0)")
-    src = Path(__file__).resolve().parents[1] / "src"
-    done = subprocess.run([sys.executable, "-c", code], env={**os.environ, "PYTHONPATH": str(src)}, capture_output=True, text=True)
+    import regrasp  # the child imports the same regrasp this process runs (installed or src/)
+
+    root = str(Path(regrasp.__file__).resolve().parents[1])
+    done = subprocess.run([sys.executable, "-c", code], env={**os.environ, "PYTHONPATH": root}, capture_output=True,
+                          text=True)
     assert done.returncode == 0, done.stderr or "matplotlib was imported by `import regrasp`"

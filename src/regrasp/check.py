@@ -97,6 +97,8 @@ POSE_TOL_M = 0.005
 POSE_TOL_RAD = math.radians(2.0)
 """How far (rad) the object's orientation may be from where the previous segment left it."""
 TABLE_PENETRATION_TOL_M = 0.003
+TABLE_TOUCH_TOL_M = 2e-4  # a held object closer than this to the table top touches it
+
 """Deepest penetration (m) of the object into the table where contact is allowed."""
 SLIDE_HEIGHT_TOL_M = 0.002
 """Largest change (m) of the object's height during a slide."""
@@ -652,6 +654,11 @@ class _PlanChecker:
             self._state(s.index, k, q, checker)
             if touch[k]:
                 self._penetration(s.index, k, s.poses[k])
+            elif self.table_distance(s.poses[k]) < TABLE_TOUCH_TOL_M:
+                # resting on the top to within IK accuracy is touching, even if Coal sees a hair of a gap
+                self.add("table_contact", s.index, k, "the held object rests on the table where contact is "
+                         f"forbidden (gap {self.table_distance(s.poses[k]) * 1000:.2f} mm, "
+                         f"less than {TABLE_TOUCH_TOL_M * 1000:g} mm)")
         for k in range(len(s.path) - 1):
             near_table = touch[k] or touch[k + 1]
             checker.set_situation(Situation.HOLDING_ON_TABLE if near_table else Situation.HOLDING_LIFTED)
