@@ -285,22 +285,3 @@ def write_viewer(spec: "SceneSpec", plan: "Plan", path: str | Path, *, robot: "R
     text = render_html(doc, title or f"regrasp: {spec.name}")
     out.write_text(text, encoding="utf-8")
     return out
-
-
-def _main(argv: Sequence[str] | None = None) -> int:  # pragma: no cover - a convenience for developers
-    import argparse  # noqa: PLC0415
-
-    from ..io import load_scene, read_plan  # noqa: PLC0415
-
-    p = argparse.ArgumentParser(prog="python -m regrasp.viz.viewer")
-    p.add_argument("scene")
-    p.add_argument("plan")
-    p.add_argument("-o", "--output", required=True)
-    args = p.parse_args(argv)
-    out = write_viewer(load_scene(args.scene), read_plan(args.plan), args.output)
-    print(f"{out}: {out.stat().st_size / 1e6:.2f} MB")
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(_main())
