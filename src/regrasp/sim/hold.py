@@ -9,7 +9,8 @@ Sequence (all simulated, deterministic for a given input):
    object hangs in the fixed gripper for `duration_s`.
 
 ΔR is the rotation angle (rad) of the object relative to the palm between the table's
-removal and the end; stability = 1 / ΔR, capped at `STABILITY_CAP` (ΔR below 1e-3 rad).
+removal and the end; stability = 1 / ΔR, capped at `STABILITY_CAP` (ΔR below 1e-3 rad),
+and 0 when the object falls out of the grasp.
 
 Contact model. Each finger touches the object through one sphere (radius
 `PAD_RADIUS_M`, apex on the pad face, on the closing axis): a soft-finger point
@@ -82,7 +83,7 @@ class StabilityResult:
     """What the stability test saw.
 
     `delta_r` is the angle (rad) the object turned relative to the gripper after the
-    table went away; `stability` = min(1/ΔR, STABILITY_CAP). After the table went away,
+    table went away; `stability` = min(1/ΔR, STABILITY_CAP), or 0 when `fell`. After the table went away,
     `max_slip_m` is the largest displacement, relative to the gripper, of the object's
     material point that sat at the grasp origin (between the pads) — sliding in the grip,
     not swinging about it — and `drop_m` that point's largest fall (world z);
@@ -239,7 +240,9 @@ def stability(spec: SceneSpec, grasp: Transform, *, object_pose: Transform | Non
     delta_r = trace[-1][1]
     touching = _pad_contacts(model, data, obj, pads)
     fell = (not any(touching)) or drop > FALL_DROP_M
-    stab = STABILITY_CAP if delta_r < 1.0 / STABILITY_CAP else 1.0 / delta_r
+    # a grasp that lets the object fall holds nothing: it scores 0, like no grasp at all
+    # (otherwise an object falling straight, without turning in the hand, would read ΔR ≈ 0)
+    stab = 0.0 if fell else (STABILITY_CAP if delta_r < 1.0 / STABILITY_CAP else 1.0 / delta_r)
     return StabilityResult(
         delta_r=float(delta_r), stability=float(stab), fell=bool(fell), max_slip_m=max_slip, drop_m=drop,
         com_displacement_m=com_disp, com_drop_m=com_drop,
