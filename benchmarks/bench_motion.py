@@ -59,17 +59,17 @@ import os
 import platform
 import resource
 import statistics
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+
+from _provenance import machine as shared_machine
 
 from regrasp.collision import CollisionChecker, Situation
 from regrasp.foliation.constraints import ConstraintKind, ManifoldConstraint, object_width_along
@@ -666,30 +666,11 @@ def targets(groups: dict, seeds_peer: int) -> dict:
 
 def machine() -> dict:
     """Where the numbers came from: cores, load, Python and library versions."""
-    info: dict = {"nproc": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform(),
-            "load_avg_1m": round(os.getloadavg()[0], 2), "regrasp": source_state()}
+    info = shared_machine(("ompl", "pin", "coal"))
+    info["platform"] = platform.platform()
     if hasattr(os, "sched_getaffinity"):
         info["usable_cpus"] = len(os.sched_getaffinity(0))
-    for package in ("ompl", "pin", "coal"):
-        try:
-            info[package] = metadata.version(package)
-        except metadata.PackageNotFoundError:
-            pass
     return info
-
-
-def source_state() -> str:
-    """The regrasp commit measured, `+dirty` when src/ has uncommitted changes (other work in
-    progress changes what is measured), or "unknown" outside a git checkout."""
-    root = Path(__file__).resolve().parents[1]
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True,
-                                text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", "src"], cwd=root, capture_output=True,
-                               text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    return commit + ("+dirty" if dirty else "")
 
 
 def _fmt(value: float | None, spec: str = ".3f") -> str:

@@ -33,15 +33,13 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import os
-import platform
-import statistics
-import subprocess
 import sys
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+
+from _provenance import machine, median
 
 from regrasp.analysis import AnalysisSettings
 from regrasp.check import check_plan
@@ -145,11 +143,6 @@ def run_one(scene: Scene, planner_name: str, seed: int, com: str, time_limit_s: 
     return run
 
 
-def _median(values: Sequence[float | int | None]) -> float | None:
-    clean = [v for v in values if v is not None]
-    return None if not clean else round(float(statistics.median(clean)), 4)
-
-
 def summarize(runs: Sequence[Run]) -> dict:
     """Success rate and medians over some runs (planning time over all runs and over the solved)."""
     ok = [r for r in runs if r.success]
@@ -160,15 +153,15 @@ def summarize(runs: Sequence[Run]) -> dict:
         "success_rate": round(len(ok) / len(runs), 4) if runs else None,
         "bad_plans": sum(r.status == "solved" and not r.check_ok for r in runs),
         "statuses": {s: sum(r.status == s for r in runs) for s in sorted({r.status for r in runs})},
-        "median_planning_time_s": _median([r.planning_time_s for r in runs]),
-        "median_solved_time_s": _median([r.planning_time_s for r in ok]),
-        "median_task_replans": _median([r.task_replans for r in runs]),
-        "median_motion_queries": _median([r.motion_queries for r in runs]),
-        "median_mdp_states": _median([r.mdp_states for r in runs]),
-        "median_mdp_actions": _median([r.mdp_actions for r in runs]),
-        "median_reachable_pairs": _median([r.reachable_pairs for r in runs]),
-        "median_intersection_time_s": _median([r.intersection_time_s for r in runs]),
-        "median_loop_time_s": _median([r.loop_time_s for r in runs]),
+        "median_planning_time_s": median([r.planning_time_s for r in runs]),
+        "median_solved_time_s": median([r.planning_time_s for r in ok]),
+        "median_task_replans": median([r.task_replans for r in runs]),
+        "median_motion_queries": median([r.motion_queries for r in runs]),
+        "median_mdp_states": median([r.mdp_states for r in runs]),
+        "median_mdp_actions": median([r.mdp_actions for r in runs]),
+        "median_reachable_pairs": median([r.reachable_pairs for r in runs]),
+        "median_intersection_time_s": median([r.intersection_time_s for r in runs]),
+        "median_loop_time_s": median([r.loop_time_s for r in runs]),
         "plans_with_slides": sum(r.slides > 0 for r in ok),
         "true_torque_over_limit": sum(r.true_torque_over_limit for r in ok),
     }
@@ -225,24 +218,6 @@ def print_summary(per_scene: dict, per_planner: dict) -> None:
               f"{_f(s['median_planning_time_s']):>7} {_f(s['median_solved_time_s']):>8} "
               f"{_f(s['median_loop_time_s']):>7} {_f(s['median_task_replans'], '.1f'):>7} {_f(s['median_motion_queries'], '.1f'):>7} "
               f"{_f(s['median_mdp_states'], '.0f'):>10} {s['plans_with_slides']:>6}")
-
-
-def source_state() -> str:
-    """The regrasp commit measured, `+dirty` when src/ has uncommitted changes."""
-    root = Path(__file__).resolve().parents[1]
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True,
-                                text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", "src"], cwd=root, capture_output=True,
-                               text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    return commit + ("+dirty" if dirty else "")
-
-
-def machine() -> dict:
-    return {"nproc": os.cpu_count(), "load_avg_1m": round(os.getloadavg()[0], 2),
-            "python": platform.python_version(), "regrasp": source_state()}
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:

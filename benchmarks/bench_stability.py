@@ -40,15 +40,15 @@ import glob
 import json
 import math
 import os
-import platform
 import statistics
-import subprocess
 import sys
 import time
 import traceback
 from collections.abc import Iterable, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
 from pathlib import Path
+
+from _provenance import machine, median
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SCENES = str(ROOT / "benchmarks" / "scenes" / "*.json")
@@ -173,11 +173,6 @@ def run_all(jobs: Sequence[tuple], executor: Executor | None, *, on_result=None)
 
 # ------------------------------------------------------------------------------------- aggregation
 
-def _median(values: Iterable) -> float | None:
-    clean = [v for v in values if v is not None]
-    return None if not clean else round(float(statistics.median(clean)), 4)
-
-
 def _mean(values: Iterable) -> float | None:
     clean = [v for v in values if v is not None]
     return None if not clean else round(float(statistics.fmean(clean)), 4)
@@ -199,9 +194,9 @@ def summarize_planner(runs: Sequence[dict]) -> dict:
         "mean_stability": _mean([r.get("stability", 0.0) for r in runs]),
         "mean_delta_r": _mean([r.get("delta_r") for r in runs]),
         "mean_stability_drops_as_zero": _mean([0.0 if r.get("fell") else r.get("stability", 0.0) for r in runs]),
-        "median_planning_time_s": _median([r.get("planning_time_s") for r in runs]),
-        "median_task_replans": _median([r.get("task_replans") for r in runs]),
-        "median_motion_queries": _median([r.get("motion_queries") for r in runs]),
+        "median_planning_time_s": median([r.get("planning_time_s") for r in runs]),
+        "median_task_replans": median([r.get("task_replans") for r in runs]),
+        "median_motion_queries": median([r.get("motion_queries") for r in runs]),
         "statuses": {s: sum(r["status"] == s for r in runs) for s in sorted({r["status"] for r in runs})},
     }
 
@@ -407,17 +402,6 @@ def print_scenes(scenes: dict) -> None:
               f"{'>' if e['regrasp_gt_baseline'] else '=' if e['regrasp_ge_baseline'] else '<'}")
 
 
-def source_state() -> str:
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
-                                text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", "src"], cwd=ROOT, capture_output=True,
-                               text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    return commit + ("+dirty" if dirty else "")
-
-
 # --------------------------------------------------------------------------------------------- CLI
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
@@ -440,8 +424,7 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     files = sorted(glob.glob(args.scenes))
-    info = {"nproc": os.cpu_count(), "load_avg_1m": round(os.getloadavg()[0], 2),
-            "python": platform.python_version(), "regrasp": source_state()}
+    info = machine()
     print(f"bench_stability: {len(files)} scenes x {args.seeds} seeds x planners {','.join(PLANNERS)}, com {args.com}, "
           f"time limit {args.time_limit:g} s, workers {args.workers}; machine: {info['nproc']} cpus, "
           f"load {info['load_avg_1m']}, python {info['python']}, regrasp {info['regrasp']}", flush=True)
