@@ -60,6 +60,16 @@ cdef cnp.ndarray _matrix(object T, str name):
     return arr
 
 
+cdef cnp.ndarray _joints(object q, int nq, str name):
+    """`q` as a contiguous float64 vector of `nq` finite joint values, or a ValueError naming it."""
+    cdef cnp.ndarray arr = np.ascontiguousarray(q, dtype=np.float64)
+    if arr.ndim != 1 or arr.shape[0] != nq:
+        raise ValueError(f"{name}: expected {nq} joint values, got shape {np.shape(q)}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: contains NaN or infinity")
+    return arr
+
+
 cdef class CollisionWorld:
     """Robot, environment and object geometry with exact Coal checks.
 
@@ -219,12 +229,7 @@ cdef class CollisionWorld:
     # ------------------------------------------------------------------ queries
     cdef cnp.ndarray _q(self, object q, str name):
         self._require()
-        cdef cnp.ndarray arr = np.ascontiguousarray(q, dtype=np.float64)
-        if arr.ndim != 1 or arr.shape[0] != self.nq:
-            raise ValueError(f"{name}: expected {self.nq} joint values, got shape {np.shape(q)}")
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name}: contains NaN or infinity")
-        return arr
+        return _joints(q, self.nq, name)
 
     cdef _require(self):
         if not self.finalized:
@@ -515,12 +520,7 @@ cdef class LazyPRM:
             return self.core.num_vertices()
 
     cdef cnp.ndarray _q(self, object q, str name):
-        cdef cnp.ndarray arr = np.ascontiguousarray(q, dtype=np.float64)
-        if arr.ndim != 1 or arr.shape[0] != self.nq:
-            raise ValueError(f"{name}: expected {self.nq} joint values, got shape {np.shape(q)}")
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name}: contains NaN or infinity")
-        return arr
+        return _joints(q, self.nq, name)
 
     def residual(self, q):
         """Norm of the constraint residual at `q` (0 for free motion)."""
