@@ -8,6 +8,7 @@ closing along the object's y axis, `dx` along the object's x from its frame orig
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,6 +25,8 @@ from regrasp.specs import Box, Mesh, Part  # noqa: E402
 from regrasp.trajectory import PlanStatus  # noqa: E402
 
 from conftest import shared_path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
 
 TOP = (0.0, np.pi / 2, 0.0)
 
@@ -174,3 +177,56 @@ def test_replay_reports_an_object_moved_into_an_obstacle(demo_plan):
     assert carried.segments[i].obstacle_contacts > 0
     assert carried.first_contact.segment == i  # (the shifted object may also dip into the table)
     assert any(c.segment == i and c.other == obstacle.name for c in carried.contacts)
+
+
+# ---------------------------------------------------------------- pads pressing away from the grasp origin
+
+@pytest.fixture(scope="module")
+def bar():
+    """A uniform 20 x 6 x 2.2 cm bar (the benchmark's candy bar) whose limit is m·g·1 cm."""
+    spec = load_scene(ROOT / "benchmarks" / "scenes" / "random-candy-bar.json")
+    limit = spec.object.mass * 9.81 * 0.01
+    return dataclasses.replace(spec, gripper=dataclasses.replace(spec.gripper, max_holding_torque=limit))
+
+
+def tilted_grasp(origin_x: float, depth: float = 0.02, height: float = 0.011) -> np.ndarray:
+    """Fingers 45° down along the bar's x, closing across it, the contacts `depth` toward
+    the fingertips from the origin (so the origin lies above the 2.2 cm bar)."""
+    c = s = np.sqrt(0.5)
+    g = np.eye(4)
+    g[:3, 0], g[:3, 1], g[:3, 2] = (c, 0.0, -s), (0.0, 1.0, 0.0), (s, 0.0, c)
+    g[:3, 3] = (origin_x, 0.0, height + depth * s)
+    return g
+
+
+def test_pads_press_where_the_object_is_not_at_the_origin(bar):
+    """The closing line through the origin passes over the bar, yet the pads touch it, lower down the fingers."""
+    com_x = float(true_center_of_mass(bar.object)[0])
+    g = tilted_grasp(com_x - 0.0141)
+    assert g[2, 3] > 0.022  # the origin is above the bar's top
+    res = stability(bar, g, duration_s=1.0)
+    assert all(p is not None for p in res.pad_patches) and res.pad_contacts_at_release == 2
+    for patch in res.pad_patches:
+        assert patch.centroid[0] > 0.005  # toward the fingertips
+        assert patch.area_m2 > 1e-4
+    assert not res.fell and res.delta_r < 5e-3
+
+
+def test_the_lever_is_measured_to_the_pads(bar):
+    """Origin over the COM but pads 1.4 cm beyond it: FORMATS τ ≈ 0, the bar still turns;
+    origin 1.4 cm short of the COM, pads over it: τ > limit, the bar holds."""
+    com_x = float(true_center_of_mass(bar.object)[0])
+    limit = bar.gripper.max_holding_torque
+    origin_over_com = stability(bar, tilted_grasp(com_x), duration_s=2.0)
+    pads_over_com = stability(bar, tilted_grasp(com_x - 0.0141), duration_s=2.0)
+    assert origin_over_com.gravity_torque < 0.05 * limit < limit < origin_over_com.contact_torque
+    assert origin_over_com.delta_r > 0.05
+    assert pads_over_com.contact_torque < 0.5 * limit < limit < pads_over_com.gravity_torque
+    assert pads_over_com.delta_r < 5e-3 and not pads_over_com.fell
+
+
+def test_pads_that_miss_the_object_hold_nothing(bar):
+    g = tilted_grasp(0.0, depth=0.0, height=0.06)  # 5 cm above the bar: the fingertips do not reach it
+    res = stability(bar, g, duration_s=0.5)
+    assert res.pad_patches == (None, None) and res.pad_contacts_at_release == 0
+    assert res.fell and res.stability == 0.0

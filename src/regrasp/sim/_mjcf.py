@@ -6,7 +6,7 @@ inlined as vertex/face lists read through `regrasp.collision.shape_arrays`, so n
 asset files are needed; MuJoCo collides meshes by their convex hull.
 
 Collision bits: object geoms contype 1 / conaffinity 3, table and obstacles 1 / 1,
-finger contact geoms 2 / 0, so the fingers touch only the object (never the table,
+finger contact geoms 2 / 0 (or 0 / 0 while disabled), so the fingers touch only the object (never the table,
 the obstacles or each other) and the object touches everything.
 """
 
@@ -25,6 +25,13 @@ TABLE_GEOM = "table"
 PALM_BODY = "palm"
 FINGER_JOINTS = ("finger_pos", "finger_neg")
 PAD_GEOMS = ("pad_pos", "pad_neg")
+"""The soft-finger contact spheres."""
+PAD_BOX_GEOMS = ("pad_box_pos", "pad_box_neg")
+"""The flat pad boxes."""
+OBJECT_GROUP = 0
+"""Geom group of the object's parts (ray casts select it)."""
+FINGER_GROUP = 1
+SCENERY_GROUP = 2
 
 
 def _f(values: Sequence[float]) -> str:
@@ -69,7 +76,7 @@ def object_body(parts: Sequence[Part], T_world_object: Transform, friction: floa
     for i, part in enumerate(parts):
         geoms.append(f'<geom name="part{i}" {shape_geom(part.shape, f"part{i}", mesh_assets)} '
                      f'{pose_attrs(part.pose)} mass="{max(float(part.mass), 1e-9):.10g}" '
-                     f'friction="{friction:.6g} 0 0" condim="{condim}" contype="1" conaffinity="3" '
+                     f'friction="{friction:.6g} 0 0" condim="{condim}" contype="1" conaffinity="3" group="{OBJECT_GROUP}" '
                      'rgba="0.8 0.5 0.2 1"/>')
     return (f'<body name="{OBJECT_BODY}" {pose_attrs(T_world_object)}><freejoint name="object_free"/>'
             + "".join(geoms) + "</body>")
@@ -77,7 +84,7 @@ def object_body(parts: Sequence[Part], T_world_object: Transform, friction: floa
 
 def table_geom(table: TableSpec, friction: float) -> str:
     return (f'<geom name="{TABLE_GEOM}" type="box" size="{_f(0.5 * np.asarray(table.size))}" '
-            f'{pose_attrs(table.pose)} friction="{friction:.6g} 0 0" contype="1" conaffinity="1" '
+            f'{pose_attrs(table.pose)} friction="{friction:.6g} 0 0" contype="1" conaffinity="1" group="{SCENERY_GROUP}" '
             'rgba="0.6 0.6 0.6 1"/>')
 
 
@@ -87,34 +94,49 @@ def obstacle_geoms(obstacles: Sequence[Obstacle], mesh_assets: list[str]) -> tup
         name = f"obstacle{i}"
         names.append(ob.name)
         xml.append(f'<geom name="{name}" {shape_geom(ob.shape, name, mesh_assets)} {pose_attrs(ob.pose)} '
-                   'contype="1" conaffinity="1" rgba="0.3 0.4 0.8 1"/>')
+                   f'contype="1" conaffinity="1" group="{SCENERY_GROUP}" rgba="0.3 0.4 0.8 1"/>')
     return "".join(xml), names
 
 
 def gripper_body(T_world_grasp: Transform, *, friction: float, torsional: float, half_opening: float,
-                 pad_size: tuple[float, float, float], pad_radius: float, finger_mass: float,
+                 pad_size: tuple[float, float, float], pad_center_x: float, pad_radius: float, finger_mass: float,
                  finger_damping: float, force: float, solref: tuple[float, float],
-                 solimp: tuple[float, ...]) -> tuple[str, str]:
+                 solimp: tuple[float, ...],
+                 sphere_points: tuple[tuple[float, float] | None, tuple[float, float] | None] | None = None
+                 ) -> tuple[str, str]:
     """(body xml, actuator xml) of a fixed palm at the grasp frame with two slide-jointed fingers.
 
     Each finger's joint measures its travel inward from fully open (0) to the centre
-    (`half_opening`), along the grasp frame's ∓y. A finger carries a visual pad box
-    (`pad_size` = length along x, thickness, height along z; no contacts) and one
-    contact sphere of `pad_radius` whose apex lies on the pad face, on the closing
-    axis: the soft-finger point contact whose torsional coefficient sets the holding torque.
+    (`half_opening`), along the grasp frame's ∓y; the finger body's frame has its origin
+    on the pad face. A finger carries two contact geoms, of which the stability test
+    enables one at a time: the flat pad box (`pad_size` = length along x, thickness,
+    height along z, centred at `pad_center_x`; sliding friction only), which squeezes
+    the object square while it rests on the table, and a soft-finger sphere of
+    `pad_radius` (condim 4, torsional coefficient `torsional`; its apex on the pad
+    face), which carries the lifted object. With `sphere_points` None the boxes touch
+    and the spheres do not; otherwise the boxes do not and each finger's sphere sits at
+    its (x, z) on the pad face (None: that finger touches nothing).
     """
     px, py, pz = pad_size
     fingers = []
-    for name, pad, side in ((FINGER_JOINTS[0], PAD_GEOMS[0], 1.0), (FINGER_JOINTS[1], PAD_GEOMS[1], -1.0)):
+    box_bits = 'contype="2"' if sphere_points is None else 'contype="0"'
+    sides = ((FINGER_JOINTS[0], PAD_GEOMS[0], PAD_BOX_GEOMS[0], 1.0),
+             (FINGER_JOINTS[1], PAD_GEOMS[1], PAD_BOX_GEOMS[1], -1.0))
+    for k, (name, pad, box, side) in enumerate(sides):
+        point = None if sphere_points is None else sphere_points[k]
+        sphere_bits = 'contype="2"' if point is not None else 'contype="0"'
+        sx, sz = point if point is not None else (0.0, 0.0)
         fingers.append(
             f'<body name="{name}_link" pos="0 {side * half_opening:.10g} 0">'
             f'<joint name="{name}" type="slide" axis="0 {-side:g} 0" range="0 {half_opening:.10g}" limited="true" '
             f'damping="{finger_damping:.6g}" armature="0.01"/>'
-            f'<geom name="{name}_box" type="box" size="{_f((px / 2, py / 2, pz / 2))}" pos="0 {side * py / 2:.10g} 0" '
-            f'mass="{finger_mass:.6g}" contype="0" conaffinity="0" group="1" rgba="0.2 0.2 0.2 0.5"/>'
-            f'<geom name="{pad}" type="sphere" size="{pad_radius:.10g}" pos="0 {side * pad_radius:.10g} 0" mass="0" '
-            f'friction="{friction:.6g} {torsional:.6g} 0" condim="4" priority="1" contype="2" conaffinity="0" '
-            f'solref="{_f(solref)}" solimp="{_f(solimp)}" rgba="0.1 0.8 0.1 1"/>'
+            f'<geom name="{box}" type="box" size="{_f((px / 2, py / 2, pz / 2))}" '
+            f'pos="{pad_center_x:.10g} {side * py / 2:.10g} 0" mass="{finger_mass:.6g}" '
+            f'friction="{friction:.6g} 0 0" condim="3" priority="1" {box_bits} conaffinity="0" group="{FINGER_GROUP}" '
+            f'solref="{_f(solref)}" solimp="{_f(solimp)}" rgba="0.2 0.2 0.2 0.5"/>'
+            f'<geom name="{pad}" type="sphere" size="{pad_radius:.10g}" pos="{sx:.10g} {side * pad_radius:.10g} {sz:.10g}" '
+            f'mass="0" friction="{friction:.6g} {torsional:.6g} 0" condim="4" priority="1" {sphere_bits} conaffinity="0" '
+            f'group="{FINGER_GROUP}" solref="{_f(solref)}" solimp="{_f(solimp)}" rgba="0.1 0.8 0.1 1"/>'
             "</body>")
     body = f'<body name="{PALM_BODY}" {pose_attrs(T_world_grasp)}>' + "".join(fingers) + "</body>"
     actuators = "".join(

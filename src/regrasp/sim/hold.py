@@ -4,22 +4,27 @@ Sequence (all simulated, deterministic for a given input):
 
 1. `settle_s` with the object resting on the table and the fingers held open;
 2. `CLOSE_S` ramping each finger's force from 0 to `spec.gripper.force`, then `HOLD_S`
-   at full force (the object, still on the table, centres itself between the pads);
-3. the table's contacts are switched off (the moment "the table is removed") and the
+   at full force: the flat pad boxes squeeze the object square between them while the
+   table still carries it;
+3. each pad's contact patch is found by ray casting (`regrasp.sim.pads`), the pad boxes'
+   contacts are switched off and each pad's soft-finger contact sphere is moved onto
+   its patch's centroid and switched on; `HOLD_S` more on the table;
+4. the table's contacts are switched off (the moment "the table is removed") and the
    object hangs in the fixed gripper for `duration_s`.
 
 ΔR is the rotation angle (rad) of the object relative to the palm between the table's
 removal and the end; stability = 1 / ΔR, capped at `STABILITY_CAP` (ΔR below 1e-3 rad),
 and 0 when the object falls out of the grasp.
 
-Contact model. Each finger touches the object through one sphere (radius
-`PAD_RADIUS_M`, apex on the pad face, on the closing axis): a soft-finger point
-contact with condim 4, i.e. sliding friction μ = `spec.object.friction` in two
-tangential directions plus torsional friction about the contact normal. MuJoCo's
-torsional coefficient μ_t has units of length: a contact transmits up to μ_t·f_n of
-moment about its normal (elliptic cone, exactly so with no tangential load). For a
-real pad pressed on a flat face with a uniform circular contact patch of radius r,
-integrating the sliding friction over the patch gives μ_t = (2/3)·μ·r.
+Contact model while lifted. Each finger touches the object through one sphere (radius
+`PAD_RADIUS_M`, apex on the pad face at the centroid of the pad's contact patch, where
+the pad's resultant normal force acts): a soft-finger point contact with condim 4, i.e.
+sliding friction μ = `spec.object.friction` in two tangential directions plus torsional
+friction about the contact normal. MuJoCo's torsional coefficient μ_t has units of
+length: a contact transmits up to μ_t·f_n of moment about its normal (elliptic cone,
+exactly so with no tangential load). For a real pad pressed on a flat face with a
+uniform circular contact patch of radius r, integrating the sliding friction over the
+patch gives μ_t = (2/3)·μ·r.
 
 The two pads carry gravity's moment about the closing axis, so the simulated holding
 limit is
@@ -30,17 +35,18 @@ less a few per cent for the tangential load (each pad also carries m·g/2 agains
 μ·F). By default μ_t = max_holding_torque / (2·F), which makes τ_hold equal the
 scene's `gripper.max_holding_torque` — the simulator then judges the grasps the way
 FORMATS.md's τ = m·g·d ≤ max_holding_torque does, but from dynamics (with the object's
-real inertia, the tangential load and MuJoCo's soft contacts) rather than from the
-formula. For the shared scenes (max_holding_torque ≈ m·g·2 cm, F = 100 N, μ = 0.6) this
-is μ_t ≈ 0.4–1.1 mm, an equivalent patch radius r = 3·μ_t/(2·μ) ≈ 1–3 mm: the small
-contact patch of hard fingertips. Pass `torsional_friction` to use your own μ_t.
+real inertia, the tangential load, MuJoCo's soft contacts, and d measured to where the
+pads really touch) rather than from the formula. For the shared scenes
+(max_holding_torque ≈ m·g·2 cm, F = 100 N, μ = 0.6) this is μ_t ≈ 0.4–1.1 mm, an
+equivalent patch radius r = 3·μ_t/(2·μ) ≈ 1–3 mm: the small contact patch of hard
+fingertips. Pass `torsional_friction` to use your own μ_t.
 
-Why not flat box pads: MuJoCo's box–box collider puts up to four contact points at the
-corners of the overlap, and their *sliding* friction (≈ μ·F·r per pad, r ≈ 1–3 cm)
-holds about 2 N·m: measured, the hammer held by box pads carries τ = 1.5 N·m (6.6× its
-limit) and only turns at 2.7 N·m, the cereal box holds 4× its limit — every grasp of the
-scenes would count as stable.
-The 2.6 cm × 6 cm pad boxes of the Fetch are kept as (contact-free) visuals and finger mass.
+Why the boxes do not hold the lifted object: MuJoCo's box–box collider puts up to four
+contact points at the corners of the overlap, and their *sliding* friction (≈ μ·F·r per
+pad, r ≈ 1–3 cm) holds about 2 N·m: measured, the hammer held by box pads carries
+τ = 1.5 N·m (6.6× its limit) and only turns at 2.7 N·m, the cereal box holds 4× its
+limit — every grasp of the scenes would count as stable. On the table they are right:
+they square the object up against the pads, as a real parallel gripper does.
 """
 
 from __future__ import annotations
@@ -52,8 +58,10 @@ import numpy as np
 
 from ..errors import InvalidArgumentError
 from ..geometry import Transform, invert, rotation_angle
+from ..perception import GripperGeometry
 from ..specs import SceneSpec
 from . import _mjcf
+from .pads import PadPatch, contact_patch, face_grid
 
 STABILITY_CAP = 1e3
 """stability = min(1/ΔR, STABILITY_CAP): ΔR below 1 mrad counts as not turning at all."""
@@ -63,8 +71,14 @@ HOLD_S = 0.2
 """Time (s) at full grip force before the table is removed."""
 HALF_OPENING_M = 0.05
 """Each pad opens 5 cm from the grasp frame (Fetch: 10 cm between pads)."""
-PAD_SIZE_M = (0.06, 0.01, 0.026)
-"""Visual pad box: length along the fingers (x), thickness, height (z) — as the Fetch's."""
+GRIPPER = GripperGeometry()
+"""Pad geometry (the Fetch's, as the grasp predictor sees it): 6 cm along the fingers, 2.64 cm across."""
+PAD_SIZE_M = (GRIPPER.finger_length_m, GRIPPER.finger_thickness_m, GRIPPER.finger_height_m)
+"""Pad box: length along the fingers (x), thickness, height (z)."""
+PAD_CENTER_X_M = GRIPPER.finger_tip_x_m - 0.5 * GRIPPER.finger_length_m
+"""Centre of the pad along the fingers in the grasp frame (tips at +31 mm)."""
+PATCH_REACH_M = 0.002
+"""A surface this far in front of a pad face still counts as touched (soft contact margin)."""
 PAD_RADIUS_M = 0.012
 """Radius of the contact sphere of each pad (its apex lies on the pad face)."""
 FINGER_MASS_KG = 0.1
@@ -93,6 +107,10 @@ class StabilityResult:
     `final_relative_pose` is the object's pose in the grasp frame at the end (compare
     `inverse(grasp)`), `gravity_torque` the FORMATS τ = m·g·|(a×ẑ)·(c−p)| of the grasp,
     `holding_torque` the model's nominal limit 2·μ_t·F, `torsional_friction` μ_t (m).
+    `pad_patches` are the two pads' contact patches (+y pad first; None: that pad touched
+    nothing) and `contact_torque` gravity's torque about the line through their
+    centroids, as the lifted object first carries it — it differs from `gravity_torque`
+    when the pads touch away from the grasp origin.
     """
 
     delta_r: float
@@ -107,6 +125,8 @@ class StabilityResult:
     holding_torque: float
     torsional_friction: float
     pad_contacts_at_release: int
+    contact_torque: float
+    pad_patches: tuple[PadPatch | None, PadPatch | None]
     angle_trace: np.ndarray = field(repr=False)
     """(N, 2): time since the table's removal (s) and ΔR so far (rad)."""
 
@@ -124,8 +144,13 @@ def gravity_torque(spec: SceneSpec, grasp: Transform, object_pose: Transform | N
 
 
 def build_model(spec: SceneSpec, grasp: Transform, *, object_pose: Transform | None = None,
-                timestep: float = 0.002, torsional_friction: float | None = None):
-    """(MjModel, μ_t) of the stability test: object, table and gripper at `object_pose @ grasp`."""
+                timestep: float = 0.002, torsional_friction: float | None = None,
+                sphere_points: tuple[tuple[float, float] | None, tuple[float, float] | None] | None = None):
+    """(MjModel, μ_t) of the stability test: object, table and gripper at `object_pose @ grasp`.
+
+    `sphere_points` None: the pad boxes touch (squeezing on the table); else the soft
+    contact spheres touch, at these (x, z) points of the pad faces (see `_mjcf.gripper_body`).
+    """
     import mujoco  # noqa: PLC0415
 
     T_obj = np.asarray(spec.object.start if object_pose is None else object_pose, dtype=float)
@@ -143,8 +168,9 @@ def build_model(spec: SceneSpec, grasp: Transform, *, object_pose: Transform | N
     table = _mjcf.table_geom(spec.table, mu)
     grip, actuators = _mjcf.gripper_body(
         T_obj @ grasp, friction=mu, torsional=mu_t, half_opening=HALF_OPENING_M, pad_size=PAD_SIZE_M,
+        pad_center_x=PAD_CENTER_X_M,
         pad_radius=PAD_RADIUS_M, finger_mass=FINGER_MASS_KG, finger_damping=FINGER_DAMPING, force=force,
-        solref=PAD_SOLREF, solimp=PAD_SOLIMP)
+        solref=PAD_SOLREF, solimp=PAD_SOLIMP, sphere_points=sphere_points)
     xml = _mjcf.document(table + obj + grip, mesh_assets=meshes, actuators=actuators, timestep=timestep)
     return mujoco.MjModel.from_xml_string(xml), mu_t
 
@@ -168,6 +194,84 @@ def _pad_contacts(model, data, obj_body: int, pads: tuple[int, int]) -> tuple[bo
     return touch[0], touch[1]
 
 
+def _finger_face_pose(model, data, k: int) -> Transform:
+    body = mujoco_id(model, "body", f"{_mjcf.FINGER_JOINTS[k]}_link")
+    return _pose(data, body)
+
+
+def mujoco_id(model, kind: str, name: str) -> int:
+    import mujoco  # noqa: PLC0415
+
+    obj = {"body": mujoco.mjtObj.mjOBJ_BODY, "geom": mujoco.mjtObj.mjOBJ_GEOM}[kind]
+    return int(mujoco.mj_name2id(model, obj, name))
+
+
+def _find_patches(model, data, palm: int) -> tuple[PadPatch | None, PadPatch | None]:
+    """Each pad's contact patch on the object where the pad boxes now squeeze it."""
+    import mujoco  # noqa: PLC0415
+
+    mujoco.mj_forward(model, data)
+    grid, group = _face_grid(), _object_group()
+    closing = _pose(data, palm)[:3, 1]
+    found = [contact_patch(model, data, _finger_face_pose(model, data, k), -side * closing, grid, geomgroup=group,
+                           max_depth_m=PATCH_REACH_M) for k, side in enumerate((1.0, -1.0))]
+    return found[0], found[1]
+
+
+def _width_between_pads(model, data, palm: int) -> float:
+    """Opening (m) the pads need to clear the object inside their footprints, twice the
+    farther side's extent from the grasp origin (fingers close symmetrically)."""
+    grid = _face_grid()
+    group = _object_group()
+    T = _pose(data, palm)
+    far = 0.5  # rays from half a metre out find the outermost surface on each side
+    extent = 0.0
+    for side in (1.0, -1.0):
+        face = T.copy()
+        face[:3, 3] = T[:3, 3] + side * far * T[:3, 1]
+        patch = contact_patch(model, data, face, -side * T[:3, 1], grid, geomgroup=group, max_depth_m=far)
+        if patch is not None:
+            extent = max(extent, far - patch.depth_m)
+    return 2.0 * extent
+
+
+def _face_grid():
+    return face_grid((PAD_CENTER_X_M - 0.5 * PAD_SIZE_M[0], PAD_CENTER_X_M + 0.5 * PAD_SIZE_M[0]),
+                     (-0.5 * PAD_SIZE_M[2], 0.5 * PAD_SIZE_M[2]))
+
+
+def _object_group() -> np.ndarray:
+    group = np.zeros(6, dtype=np.uint8)
+    group[_mjcf.OBJECT_GROUP] = 1
+    return group
+
+
+def _hand_over(data, new_model):
+    """New MjData for `new_model` (same joints) continuing `data`'s state."""
+    import mujoco  # noqa: PLC0415
+
+    new = mujoco.MjData(new_model)
+    new.time = data.time
+    new.qpos[:] = data.qpos
+    new.qvel[:] = data.qvel
+    new.ctrl[:] = data.ctrl
+    new.qacc_warmstart[:] = data.qacc_warmstart
+    mujoco.mj_forward(new_model, new)
+    return new
+
+
+def _contact_torque(model, data, obj: int, palm: int, patches) -> float:
+    """m·g·|(a × ẑ)·(c − p)| with p midway between the patch centroids (world, now)."""
+    points = [_finger_face_pose(model, data, k)[:3, :3] @ np.array([pt.centroid[0], 0.0, pt.centroid[1]])
+              + _finger_face_pose(model, data, k)[:3, 3] for k, pt in enumerate(patches) if pt is not None]
+    if not points:
+        return float("nan")
+    p = np.mean(points, axis=0)
+    a = _pose(data, palm)[:3, 1]
+    lever = np.cross(a, np.array([0.0, 0.0, 1.0])) @ (data.xipos[obj] - p)
+    return float(model.body_subtreemass[obj] * 9.81 * abs(lever))
+
+
 def stability(spec: SceneSpec, grasp: Transform, *, object_pose: Transform | None = None, duration_s: float = 5.0,
               settle_s: float = 0.5, timestep: float = 0.002, seed: int = 0,
               torsional_friction: float | None = None) -> StabilityResult:
@@ -184,12 +288,6 @@ def stability(spec: SceneSpec, grasp: Transform, *, object_pose: Transform | Non
         if not (math.isfinite(value) and value >= 0) or (name != "settle_s" and value <= 0):
             raise InvalidArgumentError(name, "must be a positive finite number of seconds", value=value)
     del seed
-    from ..foliation.constraints import object_width_along  # noqa: PLC0415
-
-    width = object_width_along(spec.object.parts, np.asarray(grasp, dtype=float))
-    if width > 2 * HALF_OPENING_M:
-        raise InvalidArgumentError("grasp", f"the object is {100 * width:.1f} cm wide between the pads, which open "
-                                   f"to {200 * HALF_OPENING_M:.0f} cm", value=np.asarray(grasp).tolist())
     model, mu_t = build_model(spec, grasp, object_pose=object_pose, timestep=timestep,
                               torsional_friction=torsional_friction)
     data = mujoco.MjData(model)
@@ -199,6 +297,10 @@ def stability(spec: SceneSpec, grasp: Transform, *, object_pose: Transform | Non
     pads = tuple(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in _mjcf.PAD_GEOMS)
     force = float(spec.gripper.force)
     mujoco.mj_forward(model, data)
+    width = _width_between_pads(model, data, palm)
+    if width > 2 * HALF_OPENING_M:
+        raise InvalidArgumentError("grasp", f"the object is {100 * width:.1f} cm wide between the pads, which open "
+                                   f"to {200 * HALF_OPENING_M:.0f} cm", value=np.asarray(grasp).tolist())
 
     def steps(seconds: float) -> int:
         return int(round(seconds / timestep))
@@ -213,10 +315,19 @@ def stability(spec: SceneSpec, grasp: Transform, *, object_pose: Transform | Non
     for _ in range(steps(HOLD_S)):
         mujoco.mj_step(model, data)
 
+    # the grip passes from the pad boxes to the soft contacts, each on its pad's patch
+    patches = _find_patches(model, data, palm)
+    model, _ = build_model(spec, grasp, object_pose=object_pose, timestep=timestep,
+                           torsional_friction=torsional_friction,
+                           sphere_points=tuple(None if pt is None else pt.centroid for pt in patches))
+    data = _hand_over(data, model)  # same bodies, joints and geoms: the ids stay valid
+    for _ in range(steps(HOLD_S)):
+        mujoco.mj_step(model, data)
     model.geom_contype[table] = 0
     model.geom_conaffinity[table] = 0
     mujoco.mj_forward(model, data)
     n_pads0 = sum(_pad_contacts(model, data, obj, pads))
+    contact_tau = _contact_torque(model, data, obj, palm, patches)
     T_rel0 = invert(_pose(data, palm)) @ _pose(data, obj)
     com_local = data.xipos[obj] - data.xpos[obj]
     com_local = data.xmat[obj].reshape(3, 3).T @ com_local
@@ -248,4 +359,5 @@ def stability(spec: SceneSpec, grasp: Transform, *, object_pose: Transform | Non
         com_displacement_m=com_disp, com_drop_m=com_drop,
         final_relative_pose=T_rel, gravity_torque=gravity_torque(spec, grasp, object_pose),
         holding_torque=2.0 * mu_t * force, torsional_friction=mu_t, pad_contacts_at_release=n_pads0,
+        contact_torque=contact_tau, pad_patches=patches,
         angle_trace=np.array(trace))
