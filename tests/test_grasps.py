@@ -12,8 +12,8 @@ import trimesh
 from _perception_fixtures import SAMPLE_SCENES, load_sample_scene
 from regrasp.errors import InvalidArgumentError
 from regrasp.geometry import make_transform, pose_from_xyz_rpy
-from regrasp.grasps import (AntipodalGraspPredictor, AntipodalSettings, estimate_table_plane, flipped,
-                            holding_torques, is_high_quality, rank_grasps)
+from regrasp.grasps import (AntipodalGraspPredictor, AntipodalSettings, contact_torques, estimate_table_plane,
+                            flipped, holding_torques, is_high_quality, pad_contact_points, rank_grasps)
 from regrasp.perception import (Grasps, GripperGeometry, PointCloud, TableCompletionComPredictor,
                                 table_plane_from_spec, true_center_of_mass, world_to_object)
 from regrasp.sensing import _shape_mesh, default_camera_pose, simulate_depth_camera
@@ -309,3 +309,58 @@ def test_complete_cloud_without_table_completion():
     # every closing axis runs across the 5 cm side (object y), width about 5 cm
     assert np.all(np.abs(grasps.poses[:, 1, 1]) > math.cos(math.atan(0.6)))
     assert np.all(np.abs(grasps.widths - 0.05) < 0.01)
+
+
+# ----------------------------------------------------------------------------- where the pads press
+
+
+def _box_surface(size, spacing=0.002) -> np.ndarray:
+    """Points on the faces of a box resting on z = 0, centred in x and y."""
+    sx, sy, sz = size
+    g = lambda lo, hi: np.arange(lo, hi + 1e-9, spacing)  # noqa: E731
+    pts = []
+    for x in (-sx / 2, sx / 2):
+        Y, Z = np.meshgrid(g(-sy / 2, sy / 2), g(0, sz))
+        pts.append(np.column_stack([np.full(Y.size, x), Y.ravel(), Z.ravel()]))
+    for y in (-sy / 2, sy / 2):
+        X, Z = np.meshgrid(g(-sx / 2, sx / 2), g(0, sz))
+        pts.append(np.column_stack([X.ravel(), np.full(X.size, y), Z.ravel()]))
+    for z in (0.0, sz):
+        X, Y = np.meshgrid(g(-sx / 2, sx / 2), g(-sy / 2, sy / 2))
+        pts.append(np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, z)]))
+    return np.concatenate(pts)
+
+
+def test_pads_press_down_the_fingers_on_a_thin_bar():
+    """Fingers 45° down, origin above a 2.2 cm bar: the pads press where the bar is, toward the tips."""
+    surface = _box_surface((0.20, 0.06, 0.022))
+    c = math.sqrt(0.5)
+    g = grasp([0.0, 0.0, 0.011 + 0.02 * c], (c, 0, -c), (0, 1, 0))
+    p = pad_contact_points(g[None], surface)[0]
+    local = np.linalg.inv(g) @ np.append(p, 1.0)
+    assert abs(local[1]) < 1e-9 and abs(local[2]) < 0.004
+    assert 0.012 < local[0] < 0.031  # down the fingers, within the pads
+    assert 0.0 <= p[2] <= 0.022  # on the bar's side face
+    com = np.array([0.0, 0.0, 0.011])
+    tau_origin = holding_torques(g[None], com, 0.16)[0]
+    tau_pads = contact_torques(g[None], p[None], com, 0.16)[0]
+    assert tau_origin < 1e-9 < 0.16 * G * 0.008 < tau_pads  # the lever is to the pads, ~1.4 cm away
+
+
+def test_pads_press_on_the_head_not_the_handle():
+    """A wide head next to a thin handle inside one pad: only the head is pressed."""
+    head = _box_surface((0.03, 0.09, 0.03)) + [0.015, 0.0, 0.0]
+    handle = _box_surface((0.10, 0.02, 0.02)) + [-0.05, 0.0, 0.005]
+    g = grasp([0.0, 0.0, 0.03], (1, 0, 0), (0, 1, 0))  # side-on: the pad's 6 cm run along x over head and handle
+    p = pad_contact_points(g[None], np.concatenate([head, handle]))[0]
+    assert p[0] > 0.0  # on the head's side of the grasp origin (the head spans x in [0, 0.03])
+
+
+def test_a_grasp_whose_pads_miss_the_object_gets_nan_and_infinite_torque():
+    surface = _box_surface((0.05, 0.05, 0.02))
+    g = grasp([0.0, 0.0, 0.2], TOP_DOWN, (0, 1, 0))  # 20 cm above
+    p = pad_contact_points(g[None], surface)
+    assert np.isnan(p).all()
+    assert np.isinf(contact_torques(g[None], p, np.zeros(3), 0.1)).all()
+    with pytest.raises(InvalidArgumentError, match="contact_points_object"):
+        contact_torques(np.stack([g, g]), p, np.zeros(3), 0.1)

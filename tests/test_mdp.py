@@ -12,7 +12,8 @@ from _task_fixtures import (COUNTS_PAIRS, COUNTS_QUALITY, NQ, counts_set, make_i
                             random_intersections, tiny_set)
 
 from regrasp.errors import InvalidArgumentError
-from regrasp.task import (ActionKind, Foliation, Manifold, MdpSettings, SlideShaping, StateKind, build_mdp)
+from regrasp.task import (ActionKind, CombinedShaping, Foliation, LiftTorqueShaping, Manifold, MdpSettings,
+                          SlideShaping, StateKind, build_mdp)
 
 NO_SHAPING = MdpSettings(shaping=None)
 
@@ -184,6 +185,24 @@ def test_custom_shaping_is_called_per_action():
     assert len(seen) == mdp.n_actions
     transit = _by_kind(mdp, ActionKind.TRANSIT)[0]
     assert mdp.rewards[transit.id] == pytest.approx(-1.5)
+
+
+def test_lift_torque_shaping_prefers_the_grasp_nearest_the_com():
+    inter = counts_set()
+    limit = 0.05  # torques are 0.01 (high) and 0.1 (low, capped at the limit)
+    shaping = CombinedShaping((SlideShaping(), LiftTorqueShaping(max_holding_torque=limit, penalty_at_limit=3.0)))
+    mdp = build_mdp(inter, q_init(), MdpSettings(shaping=shaping))
+    lifts = _by_kind(mdp, ActionKind.LIFT)
+    assert lifts
+    for a in lifts:
+        expected = -3.0 * min(float(inter.torques[a.grasp_id]) / limit, 1.0)
+        assert mdp.shaping_rewards[a.id] == pytest.approx(expected)
+    slide = _by_kind(mdp, ActionKind.SLIDE)[0]
+    assert mdp.shaping_rewards[slide.id] == pytest.approx(SlideShaping()(slide, inter))
+    with pytest.raises(InvalidArgumentError, match="max_holding_torque"):
+        LiftTorqueShaping(max_holding_torque=0.0)
+    with pytest.raises(InvalidArgumentError, match="parts"):
+        CombinedShaping((SlideShaping(), "not callable"))
 
 
 def test_bad_shaping_is_refused():

@@ -17,10 +17,12 @@ import numpy as np
 
 from .errors import InvalidArgumentError
 from .geometry import Transform
-from .grasps import AntipodalGraspPredictor, AntipodalSettings, holding_torques, is_high_quality
+from .grasps import (AntipodalGraspPredictor, AntipodalSettings, contact_torques, holding_torques, is_high_quality,
+                     pad_contact_points)
 from .kinematics import frame_pose
-from .perception import (ComPredictor, GraspPredictor, Grasps, OracleComPredictor, Plane, PointCloud,
-                         TableCompletionComPredictor, table_plane_from_spec, true_center_of_mass, world_to_object)
+from .perception import (ComPredictor, GraspPredictor, Grasps, GripperGeometry, OracleComPredictor, Plane, PointCloud,
+                         TableCompletionComPredictor, complete_on_table, table_plane_from_spec, true_center_of_mass,
+                         world_to_object)
 from .placements import PlacementSettings, footprint_from_cloud, sample_placements
 from .scene import Scene
 from .sensing import DepthCamera, default_camera_pose, simulate_depth_camera
@@ -43,6 +45,11 @@ class AnalysisSettings:
         grasps that are blocked where the object lies now (they become free after a
         slide); obstacles are checked per placement, on the exact model, by the
         intersection sampling. False also rejects grasps against the observed clutter.
+    contact_aware_quality: a grasp is high-quality only when the torque at the grasp
+        origin (FORMATS.md's τ) and the torque at the point where its pads press on the
+        table-completed cloud (`grasps.pad_contact_points`) are both within the limit.
+        Grasps shifted along the fingers press away from their origin, and the object
+        turns about where it is held; False classifies by FORMATS.md's τ alone.
     """
 
     com: ComChoice = "geometric"
@@ -50,6 +57,7 @@ class AnalysisSettings:
     grasps_ignore_obstacles: bool = True
     camera: DepthCamera = field(default_factory=DepthCamera)
     placements: PlacementSettings = field(default_factory=PlacementSettings)
+    contact_aware_quality: bool = True
 
     def __post_init__(self) -> None:
         if self.com not in ("geometric", "oracle"):
@@ -60,7 +68,11 @@ class AnalysisSettings:
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class GraspAnalysis:
-    """The result: clouds, grasps (object frame), predicted COM, torques, placements."""
+    """The result: clouds, grasps (object frame), predicted COM, torques, placements.
+
+    `torques` are FORMATS.md's τ (about the closing axis through the grasp origin);
+    `high_quality` is the planner's verdict (see `AnalysisSettings.contact_aware_quality`).
+    """
 
     camera_pose: Transform
     scene_cloud: PointCloud
@@ -73,6 +85,16 @@ class GraspAnalysis:
     high_quality: np.ndarray
     placements: tuple[Transform, ...]
     timings_s: dict[str, float]
+    contact_torques: np.ndarray | None = None
+    """(K,) τ at where the pads press (N·m; inf: a pad touches nothing), when contact-aware."""
+
+    @property
+    def effective_torques(self) -> np.ndarray:
+        """(K,) the torque the quality test used: the larger of τ and the contact torque
+        (τ alone where the pads touch nothing on the cloud; such a grasp is low-quality)."""
+        if self.contact_torques is None:
+            return self.torques
+        return np.where(np.isfinite(self.contact_torques), np.maximum(self.torques, self.contact_torques), self.torques)
 
 
 def head_camera_pose(scene: Scene, target: np.ndarray) -> Transform:
@@ -132,6 +154,17 @@ def analyze(scene: Scene, rng: np.random.Generator, *, settings: AnalysisSetting
 
     torques = holding_torques(grasps.poses, com_object, obj.mass)
     high = is_high_quality(torques, scene.gripper.max_holding_torque)
+    contact_tau = None
+    if settings.contact_aware_quality and len(grasps.poses):
+        t = time.perf_counter()
+        surface_world = complete_on_table(observation.object_cloud, plane).surface()[0]
+        surface = (surface_world - start[:3, 3]) @ start[:3, :3]
+        gripper = getattr(predictor, "gripper", None)  # the pads the predictor planned for, else the Fetch's
+        gripper = gripper if isinstance(gripper, GripperGeometry) else None
+        contact_tau = contact_torques(grasps.poses, pad_contact_points(grasps.poses, surface, gripper), com_object,
+                                      obj.mass)
+        high &= is_high_quality(np.minimum(contact_tau, 1e300), scene.gripper.max_holding_torque)
+        timings["contact_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
     footprint = footprint_from_cloud(observation.object_cloud, plane)
@@ -142,4 +175,4 @@ def analyze(scene: Scene, rng: np.random.Generator, *, settings: AnalysisSetting
     return GraspAnalysis(camera_pose=camera_pose, scene_cloud=observation.scene_cloud,
                          object_cloud=observation.object_cloud, table_plane=plane, grasps=grasps,
                          com_object=com_object, mass_kg=obj.mass, torques=torques, high_quality=high,
-                         placements=tuple(placements), timings_s=timings)
+                         placements=tuple(placements), timings_s=timings, contact_torques=contact_tau)

@@ -35,12 +35,15 @@ log = logging.getLogger(__name__)
 __all__ = [
     "AntipodalGraspPredictor",
     "AntipodalSettings",
+    "CONTACT_BAND_M",
     "RankedGrasps",
+    "contact_torques",
     "estimate_normals",
     "estimate_table_plane",
     "flipped",
     "holding_torques",
     "is_high_quality",
+    "pad_contact_points",
     "rank_grasps",
 ]
 
@@ -71,6 +74,62 @@ def holding_torques(grasp_poses: np.ndarray, com_object: np.ndarray, mass_kg: fl
     lever = np.cross(axis, _Z)                         # a × ẑ
     offset = (com - poses[:, :3, 3]) @ rot.T           # c − p, world (translation cancels)
     return mass_kg * gravity_m_s2 * np.abs(np.einsum("ij,ij->i", lever, offset))
+
+
+CONTACT_BAND_M = 0.01
+"""Surface points within this of a pad's outermost point in its footprint count as pressed
+by it: a rigid pad squeezes a flat face square, so the whole face it covers touches, but
+not a narrower part behind (a handle next to a hammer's head)."""
+
+
+def pad_contact_points(grasp_poses: np.ndarray, surface_object: np.ndarray, gripper: GripperGeometry | None = None,
+                       *, band_m: float = CONTACT_BAND_M, chunk: int = 128) -> np.ndarray:
+    """Where each grasp's pads press on the object: (K, 3) object frame (NaN: a pad touches nothing).
+
+    `surface_object` (N, 3) are points of the object's surface in the object frame (for a
+    single view: the table-completed shape's surface). Per pad, the points inside the
+    pad's footprint (its rectangle swept along the closing axis) within `band_m` of the
+    outermost one along the closing axis form its patch; the result is the midpoint of
+    the two patch centroids, projected on the closing line's plane (grasp y = 0). This
+    is the point gravity's lever is really measured to: with the grasp shifted along the
+    fingers (so the tips clear the table), the pads press well away from the grasp origin.
+    """
+    geom = gripper or GripperGeometry()
+    poses = np.asarray(grasp_poses, dtype=float).reshape(-1, 4, 4)
+    pts = _finite_array("surface_object", surface_object, (None, 3))
+    out = np.full((len(poses), 3), np.nan)
+    x_lo, x_hi = geom.finger_tip_x_m - geom.finger_length_m, geom.finger_tip_x_m
+    half_z = 0.5 * geom.finger_height_m
+    for k0 in range(0, len(poses), chunk):
+        P = poses[k0:k0 + chunk]
+        local = np.einsum("kji,knj->kni", P[:, :3, :3], pts[None, :, :] - P[:, None, :3, 3])  # (k, N, 3) grasp frame
+        inside = (local[..., 0] >= x_lo) & (local[..., 0] <= x_hi) & (np.abs(local[..., 2]) <= half_z)
+        centroids = []
+        for sign in (1.0, -1.0):
+            y = np.where(inside, sign * local[..., 1], -np.inf)
+            outer = y.max(axis=1, keepdims=True)
+            patch = inside & (y >= outer - band_m)
+            n = patch.sum(axis=1)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                centroids.append(np.einsum("kn,knj->kj", patch, local[..., [0, 2]]) / n[:, None])
+        xz = 0.5 * (centroids[0] + centroids[1])  # NaN when either pad has no point
+        local_point = np.column_stack([xz[:, 0], np.zeros(len(xz)), xz[:, 1]])
+        out[k0:k0 + chunk] = np.einsum("kij,kj->ki", P[:, :3, :3], local_point) + P[:, :3, 3]
+    return out
+
+
+def contact_torques(grasp_poses: np.ndarray, contact_points_object: np.ndarray, com_object: np.ndarray,
+                    mass_kg: float, *, gravity_m_s2: float = GRAVITY_M_S2) -> np.ndarray:
+    """τ of FORMATS.md with p = where the pads press (`pad_contact_points`) instead of the
+    grasp origin, (K,) N·m; a grasp whose pads touch nothing gets +inf (it holds nothing)."""
+    poses = np.asarray(grasp_poses, dtype=float).reshape(-1, 4, 4)
+    pts = np.asarray(contact_points_object, dtype=float).reshape(-1, 3)
+    if len(pts) != len(poses):
+        raise InvalidArgumentError("contact_points_object", f"must be ({len(poses)}, 3)", value=pts.shape)
+    shifted = poses.copy()
+    shifted[:, :3, 3] = np.where(np.isfinite(pts), pts, 0.0)
+    tau = holding_torques(shifted, com_object, mass_kg, gravity_m_s2=gravity_m_s2) if len(poses) else np.zeros(0)
+    return np.where(np.isfinite(pts).all(axis=1), tau, np.inf)
 
 
 def is_high_quality(torques_nm: np.ndarray, max_holding_torque: float) -> np.ndarray:

@@ -42,7 +42,8 @@ from .perception import ComPredictor, GraspPredictor
 from .placements import footprint_from_cloud, obstacle_footprints, placements_clear
 from .scene import Scene
 from .specs import SceneSpec
-from .task import Action, ActionKind, MdpSettings, make_task_planner
+from .task import (Action, ActionKind, CombinedShaping, LiftTorqueShaping, MdpSettings, SlideShaping,
+                   make_task_planner)
 from .trajectory import Plan, PlanStatus, Segment
 
 log = logging.getLogger(__name__)
@@ -56,6 +57,9 @@ class RegraspSettings:
 
     planner: "regrasp" (the paper's MDP), "mtg" (mode transition graph baseline) or
         "direct" (no rearrangement baseline).
+    mdp: the task MDP's settings; None: the defaults with the shaping
+        `CombinedShaping((SlideShaping(), LiftTorqueShaping(max_holding_torque)))`, which
+        discourages slides and prefers lifting with the grasp of least torque.
     near_placements: placements sampled around the start (a short slide away): half
         move the predicted centre of mass toward the robot by up to `near_radius_m`,
         half anywhere within it; headings turn by up to `near_yaw_rad` (a slide may
@@ -164,7 +168,7 @@ class _Run:
             probe_settings = replace(self.settings.intersections,
                                      time_limit_s=min(self.settings.intersections.time_limit_s,
                                                       max(0.5, self.remaining() * 0.25)))
-            probe = sample_intersections(self.scene, analysis.grasps.poses, analysis.high_quality, analysis.torques,
+            probe = sample_intersections(self.scene, analysis.grasps.poses, analysis.high_quality, analysis.effective_torques,
                                          placements[:2], rng=np.random.default_rng(self.rng.integers(2**63)),
                                          settings=probe_settings)
             if not any(i.liftable and i.placement_id == probe.goal_placement for i in probe.items):
@@ -176,7 +180,7 @@ class _Run:
                 return self.finish(t0, status, (), why)
         budget = max(0.5, self.remaining() * self.settings.intersection_share)
         inter_settings = replace(self.settings.intersections, time_limit_s=min(self.settings.intersections.time_limit_s, budget))
-        inter = sample_intersections(self.scene, analysis.grasps.poses, analysis.high_quality, analysis.torques,
+        inter = sample_intersections(self.scene, analysis.grasps.poses, analysis.high_quality, analysis.effective_torques,
                                      placements, rng=self.rng, settings=inter_settings)
         s = inter.stats
         self.stats["intersections"] = {"placements": len(placements), "pairs_tried": s.pairs_tried,
@@ -246,7 +250,9 @@ class _Run:
     # ---- the task ⇄ motion loop
     def task_loop(self, t0: float, inter: IntersectionSet) -> Plan:
         kind = "mtg" if self.settings.planner == "mtg" else "mdp"
-        task = make_task_planner(inter, self.scene.q_init, planner=kind, mdp_settings=self.settings.mdp)
+        mdp_settings = self.settings.mdp or MdpSettings(shaping=CombinedShaping(
+            (SlideShaping(), LiftTorqueShaping(max_holding_torque=self.scene.gripper.max_holding_torque))))
+        task = make_task_planner(inter, self.scene.q_init, planner=kind, mdp_settings=mdp_settings)
         self.stats["mdp"] = {"states": task.mdp.n_states, "actions": task.mdp.n_actions}
         refined: dict[int, Segment] = {}
         reason = "no task sequence reaches the goal"

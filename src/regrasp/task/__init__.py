@@ -15,12 +15,12 @@ from .planners import PlannerKind, SequencePlanner, make_task_planner
 from .replanning import (ProbabilityUpdate, SimilarityRule, TaskPlanner, UpdateStatus, nearby_placements, on_failure,
                          on_success, similar_actions)
 from .sequence import PlannerStats, SequenceStatus, TaskSequence
-from .shaping import RewardShaping, SlideShaping
+from .shaping import CombinedShaping, LiftTorqueShaping, RewardShaping, SlideShaping
 from .value_iteration import (NO_ACTION, ConvergenceStatus, ValueIterationSettings, ValueResult, greedy_policy,
                               most_likely_sequence, q_values, task_sequence, value_iteration)
 
 __all__ = [
-    "NO_ACTION", "Action", "ActionKind", "ConvergenceStatus", "Foliation", "Manifold", "MdpSettings", "MtgPlanner",
+    "NO_ACTION", "Action", "ActionKind", "CombinedShaping", "ConvergenceStatus", "Foliation", "LiftTorqueShaping", "Manifold", "MdpSettings", "MtgPlanner",
     "MtgSettings", "PlannerKind", "PlannerStats", "ProbabilityUpdate", "RewardShaping", "SequencePlanner",
     "SequenceStatus", "SimilarityRule", "SlideShaping", "State", "StateKind", "TaskMdp", "TaskPlanner",
     "TaskSequence", "UpdateStatus", "ValueIterationSettings", "ValueResult", "WeightUpdate", "WeightUpdateStatus",

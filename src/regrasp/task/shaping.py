@@ -19,7 +19,7 @@ from ..foliation.records import IntersectionSet
 from ..geometry import wrap_angle, yaw_of
 from .elements import Action, ActionKind
 
-__all__ = ["RewardShaping", "SlideShaping"]
+__all__ = ["CombinedShaping", "LiftTorqueShaping", "RewardShaping", "SlideShaping"]
 
 
 @runtime_checkable
@@ -65,3 +65,49 @@ class SlideShaping:
         d = float(np.hypot(*(np.asarray(a)[:2, 3] - np.asarray(b)[:2, 3])))
         dyaw = abs(wrap_angle(yaw_of(np.asarray(a)) - yaw_of(np.asarray(b))))
         return -(self.penalty_per_slide + self.penalty_per_m * d + self.penalty_per_rad * dyaw)
+
+
+@dataclass(frozen=True, kw_only=True)
+class LiftTorqueShaping:
+    """Prefers lifting near the centre of mass: −penalty_at_limit · τ/τ_max on each lift.
+
+    τ is the lift grasp's torque in the intersection set (the planner's estimate) and
+    τ_max the gripper's holding limit. Every high-quality grasp holds in principle, but
+    one at 95 % of the limit swings with a few millimetres of COM error, and the
+    paper's point is to re-grasp near the COM; with equal success probabilities the
+    MDP then takes the grasp with the most margin. The default (one reward unit, a
+    step's cost, at the limit) never buys a lower torque with an extra slide.
+    """
+
+    max_holding_torque: float
+    penalty_at_limit: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("max_holding_torque", "penalty_at_limit"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise InvalidArgumentError(name, "must be a finite number >= 0", value=v)
+        if self.max_holding_torque == 0:
+            raise InvalidArgumentError("max_holding_torque", "must be > 0 (N·m)", value=self.max_holding_torque)
+
+    def __call__(self, action: Action, intersections: IntersectionSet) -> float:
+        if action.kind is not ActionKind.LIFT:
+            return 0.0
+        tau = float(intersections.torques[action.grasp_id])
+        return -self.penalty_at_limit * min(tau / self.max_holding_torque, 1.0)
+
+
+@dataclass(frozen=True)
+class CombinedShaping:
+    """The sum of several shapings."""
+
+    parts: tuple[RewardShaping, ...]
+
+    def __post_init__(self) -> None:
+        for k, part in enumerate(self.parts):
+            if not callable(part):
+                raise InvalidArgumentError(f"parts[{k}]", "must be callable(action, intersections) -> float",
+                                           value=part)
+
+    def __call__(self, action: Action, intersections: IntersectionSet) -> float:
+        return float(sum(part(action, intersections) for part in self.parts))
