@@ -105,6 +105,8 @@ def test_grasp_and_pregrasp_configurations(name):
         assert object_width_along(scene.object.parts, res.grasps[item.grasp_id]) <= robot.gripper.max_opening_m
         assert checker(scene, Situation.GRASPING, placed=P).is_valid(item.q_grasp)
         assert checker(scene, Situation.FREE, placed=P).is_valid(item.q_pregrasp)
+        # the fingers closed on the object are clear too: every slide and lift starts here
+        assert checker(scene, Situation.HOLDING_ON_TABLE, grasp=res.grasps[item.grasp_id]).is_valid(item.q_grasp)
         assert res.at(item.grasp_id, item.placement_id) is item
     assert len({(it.grasp_id, it.placement_id) for it in res.items}) == len(res.items)
 

@@ -8,7 +8,10 @@ For each (grasp, placement) pair, with T = placement · grasp the grasp frame in
    checker lets the fingers pass through it;
 2. the release: a Cartesian retreat along the grasp's -x by `approach_distance_m`,
    collision-free in GRASPING, whose end `q_pregrasp` is collision-free in FREE (the
-   fingers clear of the object); its reverse is stored as `approach`;
+   fingers clear of the object); its reverse is stored as `approach`; and `q_grasp`
+   with the fingers closed on the object (`Situation.HOLDING_ON_TABLE`) is collision-free
+   too (an obstacle between an open finger and the object would stop it short, and
+   every slide or lift starts there);
 3. for a high-quality grasp, the lift: straight up by `lift_height_m` holding the object
    (gripper closed on it), touching the table only at the first waypoint.
 
@@ -24,7 +27,9 @@ ones and those reachable at the start), then the rest.
 Grasp ids: the `max_grasps` selected grasps keep their selection order, followed (with
 `flipped`) by the same grasps turned 180° about their approach axis (`grasps.flipped`):
 the same physical grasp with the wrist turned over, a different configuration for the
-arm, and so a grasp of its own with its own manifolds.
+arm, and so a grasp of its own with its own manifolds. When none of them can be taken
+at the start, up to `max_grasps` more variants clear of the hand there are tried at the
+start and get the next ids: every plan begins with a grasp at the start.
 """
 
 from __future__ import annotations
@@ -208,13 +213,27 @@ class _PairSolver:
         finally:
             self.counters.time_approach_s += time.perf_counter() - t0
 
+    def _hold_on_table(self, grasp: np.ndarray) -> None:
+        """Set the holding checkers for `grasp`: object attached, fingers closed on it."""
+        opening = min(object_width_along(self.parts, grasp), self.max_opening)
+        for checker in (self.on_table, self.lifted):
+            checker.attach_object(grasp)
+            checker.set_gripper_opening(opening)
+
+    def _closes_clear(self, q: np.ndarray, grasp: np.ndarray) -> bool:
+        """Whether the fingers, closed on the object, are clear of the scene at `q`: an
+        obstacle between an open finger and the object would stop the finger short."""
+        t0 = time.perf_counter()
+        try:
+            self._hold_on_table(grasp)
+            return self.on_table.is_valid(q)
+        finally:
+            self.counters.time_approach_s += time.perf_counter() - t0
+
     def _lift(self, q: np.ndarray, grasp: np.ndarray) -> np.ndarray | None:
         t0 = time.perf_counter()
         try:
-            opening = min(object_width_along(self.parts, grasp), self.max_opening)
-            for checker in (self.on_table, self.lifted):
-                checker.attach_object(grasp)
-                checker.set_gripper_opening(opening)
+            self._hold_on_table(grasp)
             try:
                 path = cartesian_path(self.robot, self.data, q, self.raise_, world_frame=True,
                                       step_m=self.settings.cartesian_step_m,
@@ -244,7 +263,7 @@ class _PairSolver:
             for q in candidates:
                 tried.append(q)
                 approach = self._approach(q)
-                if approach is None:
+                if approach is None or not self._closes_clear(approach[-1], grasp):
                     approach_failed = True
                     continue
                 item = GraspAtPlacement(grasp_id=grasp_id, placement_id=placement_id, q_pregrasp=approach[0].copy(),
@@ -375,10 +394,10 @@ def sample_intersections(scene: Scene, grasps: np.ndarray, high_quality: np.ndar
     ids_tau = tau_in[sel % k] if k else np.zeros(0)
     feasible = ok[:, sel]                                  # (P, G) over the new grasp ids
     clear_at_start = start_clear[sel]
-    log.info("intersections: %d grasps (%d high-quality) of %d (%d usable) selected%s, %d placements; %d of %d "
-             "pairs pass the reach, approach and width tests", len(chosen), int(hq_in[chosen].sum()), k,
-             int(fold(ok.any(axis=0)).sum()), " with their flips" if s.flipped else "", len(poses),
-             int(feasible.sum()), feasible.size)
+    log.info("intersections: %d grasps (%d high-quality) of %d (%d usable, %d clear at the start) selected%s, "
+             "%d placements; %d of %d pairs pass the reach, approach and width tests", len(chosen),
+             int(hq_in[chosen].sum()), k, int(fold(ok.any(axis=0)).sum()), int(fold(start_clear).sum()),
+             " with their flips" if s.flipped else "", len(poses), int(feasible.sum()), feasible.size)
 
     # -- work order: start and goal; others nearest the start, useful grasps first; the rest
     others = sorted(range(len(poses)), key=lambda p: (_placement_distance(poses[p], poses[0]), p))
@@ -417,9 +436,22 @@ def sample_intersections(scene: Scene, grasps: np.ndarray, high_quality: np.ndar
                   time.perf_counter() - t_start)
         return True
 
-    go = True
-    for p in ([0] if goal_id == 0 else [0, goal_id]):
-        go = go and run(p, [g for g in range(n_ids) if feasible[p, g]])
+    go = run(0, [g for g in range(n_ids) if feasible[0, g]])
+    if go and not any(p == 0 for (_, p) in solved):
+        # Nothing selected can be grasped where the object lies, and every plan starts
+        # there: try the other grasp variants clear of the hand at the start as well.
+        spare = np.flatnonzero(start_clear & ~np.isin(np.arange(len(variants_in)), sel))[:s.max_grasps]
+        if len(spare):
+            sel = np.concatenate([sel, spare])
+            ids_poses, ids_high, ids_tau = variants_in[sel], hq_in[sel % k], tau_in[sel % k]
+            feasible, clear_at_start = ok[:, sel], start_clear[sel]
+            gdist = _grasp_neighbours(ids_poses)
+            planned = int(feasible.sum())
+            log.info("intersections: no selected grasp reachable at the start; trying %d more there", len(spare))
+            go = run(0, list(range(n_ids, len(sel))))
+            n_ids = len(sel)
+    if goal_id != 0:
+        go = go and run(goal_id, [g for g in range(n_ids) if feasible[goal_id, g]])
     at_start = {g for (g, p) in solved if p == 0}
     useful = [g for g in range(n_ids) if ids_high[g] or g in at_start]
     rest = [g for g in range(n_ids) if not (ids_high[g] or g in at_start)]
