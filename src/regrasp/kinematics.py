@@ -167,17 +167,34 @@ def cartesian_path(robot: RobotModel, data: pin.Data, q_start: Sequence[float], 
     cols = [robot.model.joints[j].idx_v for j in robot.joint_ids()]
     path = [q]
     grasp_inv = invert(robot.T_ee_grasp)
-    for k in range(1, n + 1):
-        Tk = np.array((T0_se3 * pin.exp6(delta * (k / n))).homogeneous)
-        Tk[:3, 3] = T0[:3, 3] + (T1[:3, 3] - T0[:3, 3]) * (k / n)  # straight line in the world
+
+    def solve_at(t: float, q_from: np.ndarray) -> np.ndarray:
+        Tk = np.array((T0_se3 * pin.exp6(delta * t)).homogeneous)
+        Tk[:3, 3] = T0[:3, 3] + (T1[:3, 3] - T0[:3, 3]) * t  # straight line in the world
         T_ee = Tk @ grasp_inv
-        qk = _solve_from(robot, data, fid, pin.SE3(T_ee[:3, :3].copy(), T_ee[:3, 3].copy()), path[-1], settings, cols)
+        qk = _solve_from(robot, data, fid, pin.SE3(T_ee[:3, :3].copy(), T_ee[:3, 3].copy()), q_from, settings, cols)
         if qk is None:
-            raise KinematicsError(f"Cartesian path: no IK solution at step {k}/{n} (joint limit or singularity)")
-        jump = np.max(np.abs(qk - path[-1]))
-        if jump > 4 * max_joint_step:
-            raise KinematicsError(f"Cartesian path: joint jump of {jump:.3f} at step {k}/{n}")
-        path.append(qk)
+            raise KinematicsError(f"Cartesian path: no IK solution at {t:.3f} of the way (joint limit or singularity)")
+        return qk
+
+    # Where the joints move more than `max_joint_step` between two solved poses, solve
+    # the pose halfway too (up to 4 halvings), so that every waypoint lies on the line;
+    # only what is left after that is interpolated in joint space.
+    t_prev = 0.0
+    for k in range(1, n + 1):
+        t_next = k / n
+        pending = [t_next]
+        while pending:
+            t = pending[-1]
+            qk = solve_at(t, path[-1])
+            jump = np.max(np.abs(qk - path[-1]))
+            if jump > max_joint_step and (t - t_prev) * n > 1.0 / 16:
+                pending.append(0.5 * (t_prev + t))
+                continue
+            if jump > 4 * max_joint_step:
+                raise KinematicsError(f"Cartesian path: joint jump of {jump:.3f} at step {k}/{n}")
+            path.append(qk)
+            t_prev = pending.pop()
     return densify(np.array(path), max_joint_step)
 
 
