@@ -67,3 +67,18 @@ def test_a_scene_without_an_object_is_refused() -> None:
     scene = Scene.from_query(load_query(queries))
     with pytest.raises(InvalidArgumentError, match="scene"):
         analyze(scene, np.random.default_rng(0))
+
+
+@needs_shared
+def test_contact_aware_quality_is_a_subset_of_formats_quality() -> None:
+    """High-quality for the planner implies high-quality by FORMATS.md's τ; turned off, the two agree."""
+    scene = Scene.load(SCENES / "rearrange-hammer-far.json")
+    limit = scene.gripper.max_holding_torque
+    aware = analyze(scene, np.random.default_rng(0))
+    plain = analyze(scene, np.random.default_rng(0), settings=AnalysisSettings(contact_aware_quality=False))
+    assert plain.contact_torques is None and np.array_equal(plain.high_quality, plain.torques <= limit)
+    assert np.array_equal(aware.torques, plain.torques)
+    assert not np.any(aware.high_quality & (aware.torques > limit))
+    assert not np.any(aware.high_quality & (aware.contact_torques > limit))
+    assert 0 < aware.high_quality.sum() < plain.high_quality.sum()  # some grasps press too far from the COM
+    assert np.all(aware.effective_torques >= aware.torques)

@@ -181,6 +181,30 @@ def test_the_loop_routes_around_infeasible_actions(planner_name):
     assert planner.replans >= 1
 
 
+@pytest.mark.parametrize("planner_name", ["mdp", "mtg"])
+def test_an_impossible_action_is_never_proposed_again(planner_name):
+    """An action whose motion can never start (invalid start or goal) leaves the plan for good."""
+    planner = make_task_planner(direct_set(), q_init(), planner=planner_name)
+    first = planner.next_sequence()
+    doomed = next(a for a in first.actions if a.inside)
+    planner.report(doomed, False, impossible=True)
+    if planner_name == "mdp":
+        assert planner.mdp.probability(doomed) == 0.0
+    else:
+        assert math.isinf(planner.weight(doomed))
+    for _ in range(20):
+        seq = planner.next_sequence()
+        if not seq.solved:
+            break
+        assert doomed.id not in {a.id for a in seq.actions}
+        fresh = next((a for a in seq.actions if a.inside and not planner.mdp.solved[a.id]), None)
+        if fresh is None:
+            break
+        planner.report(fresh, False)
+    with pytest.raises(InvalidArgumentError, match="impossible"):
+        planner.report(first.actions[0], True, impossible=True)
+
+
 def test_the_planner_falls_back_to_the_most_probable_sequence():
     planner = TaskPlanner(direct_set(), q_init())
     strict = TaskPlanner(direct_set(), q_init(), fallback=False)

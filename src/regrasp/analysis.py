@@ -58,6 +58,8 @@ class AnalysisSettings:
     camera: DepthCamera = field(default_factory=DepthCamera)
     placements: PlacementSettings = field(default_factory=PlacementSettings)
     contact_aware_quality: bool = True
+    antipodal: AntipodalSettings | None = None
+    """Settings of the default grasp predictor; None: `AntipodalSettings(friction=object.friction)`."""
 
     def __post_init__(self) -> None:
         if self.com not in ("geometric", "oracle"):
@@ -133,8 +135,9 @@ def analyze(scene: Scene, rng: np.random.Generator, *, settings: AnalysisSetting
     plane = table_plane_from_spec(scene.table)
 
     t = time.perf_counter()
-    predictor = grasp_predictor or AntipodalGraspPredictor(settings=AntipodalSettings(friction=obj.friction),
-                                                           table_plane=plane, seed=int(rng.integers(2**31)))
+    antipodal = settings.antipodal or AntipodalSettings(friction=obj.friction)
+    predictor = grasp_predictor or AntipodalGraspPredictor(settings=antipodal, table_plane=plane,
+                                                           seed=int(rng.integers(2**31)))
     scene_for_grasps = observation.object_cloud if settings.grasps_ignore_obstacles else observation.scene_cloud
     grasps = predictor(scene_for_grasps, observation.object_cloud)
     timings["grasps_s"] = time.perf_counter() - t

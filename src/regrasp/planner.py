@@ -44,11 +44,13 @@ from .scene import Scene
 from .specs import SceneSpec
 from .task import (Action, ActionKind, CombinedShaping, LiftTorqueShaping, MdpSettings, SlideShaping,
                    make_task_planner)
-from .trajectory import Plan, PlanStatus, Segment
+from .trajectory import PathStatus, Plan, PlanStatus, Segment
 
 log = logging.getLogger(__name__)
 
 PlannerName = Literal["regrasp", "direct", "mtg"]
+NO_SEQUENCE = "the task planner has no sequence left"
+"""Start of the reason of a plan whose sampled foliations do not connect start and goal."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -67,6 +69,9 @@ class RegraspSettings:
     far_placements: placements kept from the table-wide sample.
     motion_time_limit_s: time limit of one motion query (s).
     intersection_share: fraction of the remaining time the intersection sampling may use.
+    densify_rounds: when the sampled grasps and placements leave no chain of actions from
+        start to goal, sample again this many times, each with twice the grasps and
+        `near_placements` more placements (the finite samples, not the scene, were short).
     """
 
     planner: PlannerName = "regrasp"
@@ -80,11 +85,12 @@ class RegraspSettings:
     far_placements: int = 4
     motion_time_limit_s: float = 10.0
     intersection_share: float = 0.5
+    densify_rounds: int = 1
 
     def __post_init__(self) -> None:
         if self.planner not in ("regrasp", "direct", "mtg"):
             raise InvalidArgumentError("planner", "must be 'regrasp', 'direct' or 'mtg'", value=self.planner)
-        for name in ("near_placements", "far_placements"):
+        for name in ("near_placements", "far_placements", "densify_rounds"):
             if int(getattr(self, name)) < 0:
                 raise InvalidArgumentError(name, "must be >= 0", value=getattr(self, name))
         for name in ("near_radius_m", "motion_time_limit_s"):
@@ -179,22 +185,36 @@ class _Run:
                                                "reachable": len(probe.items), "time_s": round(probe.stats.time_s, 3)}
                 return self.finish(t0, status, (), why)
         budget = max(0.5, self.remaining() * self.settings.intersection_share)
-        inter_settings = replace(self.settings.intersections, time_limit_s=min(self.settings.intersections.time_limit_s, budget))
-        inter = sample_intersections(self.scene, analysis.grasps.poses, analysis.high_quality, analysis.effective_torques,
-                                     placements, rng=self.rng, settings=inter_settings)
-        s = inter.stats
-        self.stats["intersections"] = {"placements": len(placements), "pairs_tried": s.pairs_tried,
-                                       "reachable": len(inter.items), "ik_attempts": s.ik_attempts,
-                                       "time_s": round(s.time_s, 3), "budget_exhausted": s.budget_exhausted}
-        self.say(f"intersections: {len(inter.items)} reachable pairs over {len(placements)} placements")
-        if self.settings.planner == "direct":
-            return self.direct(t0, inter)
-        if not any(i.liftable and i.placement_id == inter.goal_placement for i in inter.items):
-            if self.remaining() <= 0:
-                return self.finish(t0, PlanStatus.TIMEOUT, (), "time ran out while sampling intersections")
-            return self.finish(t0, PlanStatus.INFEASIBLE, (),
-                               "no high-quality grasp is reachable and collision-free at the goal placement")
-        return self.task_loop(t0, inter)
+        inter_settings = replace(self.settings.intersections,
+                                 time_limit_s=min(self.settings.intersections.time_limit_s, budget))
+        for round_ in range(self.settings.densify_rounds + 1):
+            inter = sample_intersections(self.scene, analysis.grasps.poses, analysis.high_quality,
+                                         analysis.effective_torques, placements, rng=self.rng, settings=inter_settings)
+            s = inter.stats
+            self.stats["intersections"] = {"placements": len(placements), "pairs_tried": s.pairs_tried,
+                                           "reachable": len(inter.items), "ik_attempts": s.ik_attempts,
+                                           "time_s": round(s.time_s, 3), "budget_exhausted": s.budget_exhausted,
+                                           "rounds": round_ + 1}
+            self.say(f"intersections: {len(inter.items)} reachable pairs over {len(placements)} placements")
+            if self.settings.planner == "direct":
+                return self.direct(t0, inter)
+            if not any(i.liftable and i.placement_id == inter.goal_placement for i in inter.items):
+                if self.remaining() <= 0:
+                    return self.finish(t0, PlanStatus.TIMEOUT, (), "time ran out while sampling intersections")
+                return self.finish(t0, PlanStatus.INFEASIBLE, (),
+                                   "no high-quality grasp is reachable and collision-free at the goal placement")
+            plan = self.task_loop(t0, inter)
+            disconnected = plan.status is PlanStatus.INFEASIBLE and (plan.reason or "").startswith(NO_SEQUENCE)
+            if not disconnected or round_ == self.settings.densify_rounds or self.remaining() < 1.0:
+                return plan
+            # The sampled co-parameters do not connect start and goal: sample more of both.
+            placements = placements + self.near_placements(analysis)
+            inter_settings = replace(inter_settings, max_grasps=2 * inter_settings.max_grasps,
+                                     time_limit_s=min(inter_settings.time_limit_s,
+                                                      max(0.5, self.remaining() * self.settings.intersection_share)))
+            self.say(f"no task sequence connects start and goal: sampling again with {inter_settings.max_grasps} "
+                     f"grasps and {len(placements)} placements")
+        raise AssertionError("unreachable")  # pragma: no cover - the loop always returns
 
     def goal_obstructions(self) -> set[str]:
         """Obstacles the object would intersect at its goal (exact geometry; the table is allowed)."""
@@ -208,44 +228,47 @@ class _Run:
     def placements(self, analysis: GraspAnalysis) -> list[Transform]:
         """Start, goal, then placements near the start (a short slide away), then far ones."""
         spec = self.scene.spec
-        start, goal = spec.object.start, spec.object.goal
+        far = list(analysis.placements[2:2 + self.settings.far_placements])
+        return [spec.object.start, spec.object.goal] + self.near_placements(analysis) + far
+
+    def near_placements(self, analysis: GraspAnalysis) -> list[Transform]:
+        """Up to `near_placements` clear placements a short slide from the start (fresh draws each call)."""
+        spec = self.scene.spec
+        start = spec.object.start
         footprint = footprint_from_cloud(analysis.object_cloud, analysis.table_plane)
         obstacles = obstacle_footprints(spec.obstacles)
         st = self.settings
         n = st.near_placements
-        candidates: list[Transform] = []
-        if n:
-            # half slide the predicted centre of mass toward the robot's shoulder (where
-            # grasps near it become reachable), half anywhere nearby
-            com_world = start[:3, :3] @ analysis.com_object + start[:3, 3]
-            base = self.scene.robot_base_xy()
-            toward = base - com_world[:2]
-            toward /= max(np.linalg.norm(toward), 1e-9)
-            k = max(4 * n, 32)
-            candidates = []
-            for i in range(k):
-                T = start.copy()
-                if i % 2 == 0:
-                    d = st.near_radius_m * self.rng.uniform(0.15, 1.0)
-                    side = self.rng.normal(0.0, 0.25) * d
-                    shift = d * toward + side * np.array([-toward[1], toward[0]])
-                    yaw = self.rng.normal(0.0, 0.5 * st.near_yaw_rad)
-                else:
-                    r = st.near_radius_m * math.sqrt(self.rng.uniform(0.05, 1.0))
-                    a = self.rng.uniform(-math.pi, math.pi)
-                    shift = r * np.array([math.cos(a), math.sin(a)])
-                    yaw = self.rng.uniform(-st.near_yaw_rad, st.near_yaw_rad)
-                # rotate about the predicted COM, then shift: the slide moves the COM by `shift`
-                R = _rz(yaw)
-                T[:3, :3] = R @ start[:3, :3]
-                com_new = com_world[:2] + shift
-                T[:2, 3] = com_new - (R[:2, :2] @ (com_world[:2] - start[:2, 3]))
-                candidates.append(T)
-            ok = placements_clear(np.array(candidates), footprint, spec.table, obstacles,
-                                  com_object=analysis.com_object)
-            candidates = [c for c, keep in zip(candidates, ok) if keep][:n]
-        far = list(analysis.placements[2:2 + st.far_placements])
-        return [start, goal] + candidates + far
+        if not n:
+            return []
+        # half slide the predicted centre of mass toward the robot's shoulder (where
+        # grasps near it become reachable), half anywhere nearby
+        com_world = start[:3, :3] @ analysis.com_object + start[:3, 3]
+        base = self.scene.robot_base_xy()
+        toward = base - com_world[:2]
+        toward /= max(np.linalg.norm(toward), 1e-9)
+        k = max(4 * n, 32)
+        candidates = []
+        for i in range(k):
+            T = start.copy()
+            if i % 2 == 0:
+                d = st.near_radius_m * self.rng.uniform(0.15, 1.0)
+                side = self.rng.normal(0.0, 0.25) * d
+                shift = d * toward + side * np.array([-toward[1], toward[0]])
+                yaw = self.rng.normal(0.0, 0.5 * st.near_yaw_rad)
+            else:
+                r = st.near_radius_m * math.sqrt(self.rng.uniform(0.05, 1.0))
+                a = self.rng.uniform(-math.pi, math.pi)
+                shift = r * np.array([math.cos(a), math.sin(a)])
+                yaw = self.rng.uniform(-st.near_yaw_rad, st.near_yaw_rad)
+            # rotate about the predicted COM, then shift: the slide moves the COM by `shift`
+            R = _rz(yaw)
+            T[:3, :3] = R @ start[:3, :3]
+            com_new = com_world[:2] + shift
+            T[:2, 3] = com_new - (R[:2, :2] @ (com_world[:2] - start[:2, 3]))
+            candidates.append(T)
+        ok = placements_clear(np.array(candidates), footprint, spec.table, obstacles, com_object=analysis.com_object)
+        return [c for c, keep in zip(candidates, ok) if keep][:n]
 
     # ---- the task ⇄ motion loop
     def task_loop(self, t0: float, inter: IntersectionSet) -> Plan:
@@ -259,7 +282,7 @@ class _Run:
         while self.remaining() > 0:
             sequence = task.next_sequence()
             if not sequence.solved and not sequence.actions:
-                reason = f"the task planner has no sequence left: {sequence.reason}"
+                reason = f"{NO_SEQUENCE}: {sequence.reason}"
                 return self.finish(t0, PlanStatus.INFEASIBLE, (), reason, task)
             if not sequence.solved:
                 reason = f"the task planner has no sequence to a target: {sequence.reason}"
@@ -272,10 +295,11 @@ class _Run:
                 if self.remaining() <= 0:
                     complete = False
                     break
-                segment = self.refine(task.mdp, inter, action)
+                segment, impossible = self.refine(task.mdp, inter, action)
                 if segment is None:
-                    task.report(action, False)
-                    self.say(f"  {action.kind.value} {action.id} failed: re-planning")
+                    task.report(action, False, impossible=impossible)
+                    self.say(f"  {action.kind.value} {action.id} failed{' (impossible)' if impossible else ''}: "
+                             "re-planning")
                     complete = False
                     break
                 task.report(action, True)
@@ -285,8 +309,9 @@ class _Run:
                 return self.finish(t0, PlanStatus.SOLVED, tuple(segments), None, task)
         return self.finish(t0, PlanStatus.TIMEOUT, (), f"no complete plan within the time limit ({reason})", task)
 
-    def refine(self, mdp, inter: IntersectionSet, action: Action) -> Segment | None:
-        """The plan segment of one action: a stored intersection motion or a motion query."""
+    def refine(self, mdp, inter: IntersectionSet, action: Action) -> tuple[Segment | None, bool]:
+        """The plan segment of one action (a stored intersection motion or a motion query),
+        or None and whether the failure is certain to repeat (an invalid start or goal)."""
         grasp = inter.grasps[action.grasp_id]
         start_q = mdp.states[action.start].q
         goal_q = mdp.states[action.goal].q
@@ -296,12 +321,13 @@ class _Run:
         seed = int(self.rng.integers(2**31))
         if action.kind is ActionKind.APPROACH:
             return Segment(mode="regrasp", action="approach", holding=False, path=item.approach,
-                           object_pose=placement, grasp=grasp)
+                           object_pose=placement, grasp=grasp), False
         if action.kind is ActionKind.RELEASE:
             return Segment(mode="regrasp", action="release", holding=False, path=item.approach[::-1].copy(),
-                           object_pose=placement, grasp=grasp)
+                           object_pose=placement, grasp=grasp), False
         if action.kind is ActionKind.LIFT:
-            return Segment(mode="transfer", action="lift", holding=True, path=item.lift, object_pose=None, grasp=grasp)
+            return Segment(mode="transfer", action="lift", holding=True, path=item.lift, object_pose=None,
+                           grasp=grasp), False
         self.motion_queries += 1
         if action.kind is ActionKind.TRANSIT:
             result = self.motion.plan(start_q, goal_q, object_pose=placement, situation=Situation.FREE,
@@ -321,9 +347,9 @@ class _Run:
             raise InvalidArgumentError("action", f"unknown action kind {action.kind}")
         if not result.solved:
             log.debug("%s %d: %s (%s)", name, action.id, result.status.value, result.reason)
-            return None
+            return None, result.status in (PathStatus.INVALID_START, PathStatus.INVALID_GOAL)
         return Segment(mode=mode, action=name, holding=holding, path=result.path,
-                       object_pose=None if holding else placement, grasp=grasp if holding else None)
+                       object_pose=None if holding else placement, grasp=grasp if holding else None), False
 
     def place_and_release(self, mdp, inter: IntersectionSet, last: Action) -> list[Segment]:
         """After the last transfer (or a lift at the goal): straight down, then let go."""

@@ -128,7 +128,9 @@ class MtgPlanner:
             return TaskSequence(status=SequenceStatus.NO_TARGET, actions=(), states=(start,), value=0.0,
                                 reason="no liftable (grasp, goal placement) pair: the graph has no target")
         w = self._weights
-        dist, paths = nx.single_source_dijkstra(mdp.graph, start, weight=lambda u, v, d: w[d["action"]])
+        # an impossible action (infinite weight) is no edge at all
+        dist, paths = nx.single_source_dijkstra(
+            mdp.graph, start, weight=lambda u, v, d: w[d["action"]] if math.isfinite(w[d["action"]]) else None)
         reached = [(dist[int(t)], int(t)) for t in targets if int(t) in dist]
         if not reached:
             return TaskSequence(status=SequenceStatus.UNREACHABLE, actions=(), states=(start,), value=-math.inf,
@@ -150,11 +152,21 @@ class MtgPlanner:
         log.debug("mtg plan %d: %s %s", self._stats.plans, self._sequence.status.value, self._sequence.kinds)
         return self._sequence
 
-    def report(self, action: Action | int, solved: bool) -> WeightUpdate:
-        """What the motion planner found for `action`: its weight grows (a little on success)."""
+    def report(self, action: Action | int, solved: bool, *, impossible: bool = False) -> WeightUpdate:
+        """What the motion planner found for `action`: its weight grows (a little on success).
+
+        `impossible`: the failure is certain to repeat (the motion's start or goal is
+        invalid), so the action leaves the graph (infinite weight).
+        """
         a = self._mdp.action(action)
         s = self._settings
-        if solved:
+        if impossible and solved:
+            raise InvalidArgumentError("impossible", "a solved action cannot be impossible")
+        if impossible:
+            self._weights[a.id] = math.inf
+            status = WeightUpdateStatus.RAISED_ON_FAILURE
+            self._failed_since_plan = True
+        elif solved:
             self._weights[a.id] += s.success_increment
             status = WeightUpdateStatus.RAISED_ON_SUCCESS
         else:

@@ -241,12 +241,22 @@ class TaskPlanner:
                   self._sequence.status.value, self._sequence.kinds)
         return self._sequence
 
-    def report(self, action: Action | int, solved: bool) -> ProbabilityUpdate:
-        """What the motion planner found for `action`: solved, or failed."""
+    def report(self, action: Action | int, solved: bool, *, impossible: bool = False) -> ProbabilityUpdate:
+        """What the motion planner found for `action`: solved, or failed.
+
+        `impossible`: the failure is certain to repeat (the motion's start or goal is
+        invalid, not merely unsolved in time), so the action's probability goes to 0
+        instead of the similarity rule's floor; similar actions drop as for any failure.
+        """
+        if impossible and solved:
+            raise InvalidArgumentError("impossible", "a solved action cannot be impossible")
         if solved:
             update = on_success(self._mdp, action)
         else:
             update = on_failure(self._mdp, action, self._similarity)
+            if impossible and not self._mdp.solved[self._mdp.action(action).id]:
+                self._mdp.set_probabilities([self._mdp.action(action).id], 0.0)
+                update = dataclasses.replace(update, probability=0.0)
         if update.status is not UpdateStatus.UNCHANGED:
             self._sequence = None
             self._failed_since_plan |= not solved
