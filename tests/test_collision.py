@@ -465,6 +465,21 @@ def test_allowed_contacts_by_situation(fetch: RobotModel, can_grasp) -> None:
     assert ("robot-object", "gripper_link") in {(c.kind, c.first) for c in checker.contacts(q)}
 
 
+@pytest.mark.parametrize("gap_m, lifted_ok", [(0.0005, False), (0.002, True)])
+def test_a_lifted_object_keeps_a_millimetre_above_the_table(fetch: RobotModel, can_grasp, gap_m, lifted_ok) -> None:
+    """A near miss of the table while lifted counts as contact (checkers read gaps of a
+    fraction of a millimetre as resting); on the table the same pose is fine."""
+    q, T_object, parts = can_grasp
+    top = 0.70 - gap_m
+    checker = CollisionChecker(fetch, TableSpec(size=(0.5, 0.8, top), pose=make_transform((0.7, 0.0, top / 2))), [])
+    checker.set_object(parts, "can")
+    checker.place_object(T_object)
+    checker.set_situation(Situation.HOLDING_ON_TABLE)
+    assert checker.is_valid(q)
+    checker.set_situation(Situation.HOLDING_LIFTED)
+    assert checker.is_valid(q) is lifted_ok
+
+
 def test_checker_rejects_bad_settings(fetch: RobotModel) -> None:
     with pytest.raises(InvalidArgumentError, match="resolution_m"):
         CollisionChecker(fetch, None, [], resolution_m=0.0)

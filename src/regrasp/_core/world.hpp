@@ -152,8 +152,8 @@ inline bool obb_overlap(const Vec3& ca, const Mat3& Ra, const Vec3& ha, const Ve
 
 struct Aabb {
   Vec3 lo, hi;
-  bool overlaps(const Aabb& o) const {
-    return (lo.array() <= o.hi.array()).all() && (o.lo.array() <= hi.array()).all();
+  bool overlaps(const Aabb& o, double margin = 0.0) const {
+    return (lo.array() <= o.hi.array() + margin).all() && (o.lo.array() <= hi.array() + margin).all();
   }
 };
 
@@ -244,6 +244,7 @@ class World {
   Tf attach_local;         // attached: object frame in that body
   bool fingers_touch_object = false;
   bool object_touch_table = false;
+  static constexpr double kLiftedTableClearance = 1e-3;  // m, object vs table while lifted
   double gripper = 0.0;    // finger-joint value
   long long checks = 0;    // state checks performed
 
@@ -398,9 +399,12 @@ class World {
 
   // Exact contact test behind two conservative filters: oriented boxes, then convex
   // hulls (a mesh lies inside its hull, so disjoint hulls mean disjoint meshes).
-  static bool exact(const Geom& a, const Tf& ta, const Geom& b, const Tf& tb) {
-    if (!obb_overlap(ta.R * a.c_local + ta.p, ta.R, a.h_local, tb.R * b.c_local + tb.p, tb.R, b.h_local)) return false;
+  // With `margin` > 0, shapes closer than `margin` count as touching.
+  static bool exact(const Geom& a, const Tf& ta, const Geom& b, const Tf& tb, double margin = 0.0) {
+    const Vec3 grown = a.h_local.array() + margin;
+    if (!obb_overlap(ta.R * a.c_local + ta.p, ta.R, grown, tb.R * b.c_local + tb.p, tb.R, b.h_local)) return false;
     coal::CollisionRequest req;
+    req.security_margin = margin;
     coal::CollisionResult res;
     coal::Transform3s t1(ta.R, ta.p), t2(tb.R, tb.p);
     if (a.hull || b.hull) {
@@ -441,7 +445,10 @@ class World {
         }
         for (size_t e = 0; e < env.size(); ++e) {
           if (object_touch_table && env_is_table[e]) continue;
-          if (object_box[k].overlaps(env_box[e]) && exact(object[k], object_tf[k], env[e], env[e].local))
+          // a lifted object keeps a clearance above the table, so that no checker's
+          // contact tolerance reads a near miss as the object resting on it
+          const double margin = env_is_table[e] ? kLiftedTableClearance : 0.0;
+          if (object_box[k].overlaps(env_box[e], margin) && exact(object[k], object_tf[k], env[e], env[e].local, margin))
             if (report(3, (int)k, (int)e)) return true;
         }
       }
