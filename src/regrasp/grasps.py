@@ -259,7 +259,7 @@ class AntipodalSettings:
     """
 
     friction: float = 0.6
-    n_seeds: int = 1200
+    n_seeds: int = 400
     approach_angles_rad: tuple[float, ...] = tuple(float(a) for a in np.radians(np.arange(-90.0, 90.1, 15.0)))
     depth_offsets_m: tuple[float, ...] = (0.0, 0.01, 0.02)
     min_width_m: float = 0.005
