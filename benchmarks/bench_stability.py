@@ -12,8 +12,8 @@ analysis=AnalysisSettings(com=...))).plan(seed=s, time_limit_s=...)`. The plan's
 `regrasp.sim.stability(spec, grasp, object_pose=P)`, P being the placement it lifts from (the
 object pose of the last non-holding segment before the lift: where the object rested). Scoring: a
 planner that does not solve the scene (or hands back no lift) scores stability 0, as the paper's
-baseline did where it could not grasp at all; a plan whose grasp drops the object (`fell`) scores
-the stability it measured, and the drop is reported. Every plan is also verified with
+baseline did where it could not grasp at all; a plan whose grasp drops the object (`fell`) scores 0
+too (`regrasp.sim.stability` gives a fallen object stability 0), and the drop is reported. Every plan is also verified with
 `regrasp.check.check_plan` (untimed).
 
 Parallelism: the (scene, planner, seed) jobs go through `run_all(jobs, executor)`, which accepts
@@ -86,7 +86,7 @@ def run_job(scene_path: str, planner: str, seed: int, com: str, time_limit_s: fl
                  "reason": None, "planning_time_s": None, "task_replans": None, "motion_queries": None,
                  "grasp_quality": None, "check_ok": None, "violations": [], "lifted": False,
                  "stability": 0.0, "delta_r": None, "fell": None, "gravity_torque_nm": None,
-                 "holding_torque_nm": None, "sim_time_s": None, "error": None}
+                 "holding_torque_nm": None, "contact_torque_nm": None, "sim_time_s": None, "error": None}
     t0 = time.perf_counter()
     try:
         settings = RegraspSettings(planner=planner, analysis=AnalysisSettings(com=com))
@@ -121,7 +121,9 @@ def run_job(scene_path: str, planner: str, seed: int, com: str, time_limit_s: fl
         return rec
     rec.update(lifted=True, stability=float(res.stability), delta_r=float(res.delta_r), fell=bool(res.fell),
                gravity_torque_nm=round(float(res.gravity_torque), 5),
-               holding_torque_nm=round(float(res.holding_torque), 5), max_slip_m=round(float(res.max_slip_m), 5),
+               holding_torque_nm=round(float(res.holding_torque), 5),
+               contact_torque_nm=None if math.isnan(res.contact_torque) else round(float(res.contact_torque), 5),
+               max_slip_m=round(float(res.max_slip_m), 5),
                drop_m=round(float(res.drop_m), 5), com_drop_m=round(float(res.com_drop_m), 5),
                pad_contacts_at_release=int(res.pad_contacts_at_release),
                sim_time_s=round(time.perf_counter() - t1, 3))
@@ -193,7 +195,8 @@ def summarize_planner(runs: Sequence[dict]) -> dict:
         "low_quality": sum(r.get("grasp_quality") == "low" for r in runs),
         "mean_stability": _mean([r.get("stability", 0.0) for r in runs]),
         "mean_delta_r": _mean([r.get("delta_r") for r in runs]),
-        "mean_stability_drops_as_zero": _mean([0.0 if r.get("fell") else r.get("stability", 0.0) for r in runs]),
+        "mean_torque_ratio": _mean([r["contact_torque_nm"] / r["holding_torque_nm"] for r in runs
+                                    if r.get("contact_torque_nm") is not None and r.get("holding_torque_nm")]),
         "median_planning_time_s": median([r.get("planning_time_s") for r in runs]),
         "median_task_replans": median([r.get("task_replans") for r in runs]),
         "median_motion_queries": median([r.get("motion_queries") for r in runs]),
@@ -229,12 +232,6 @@ def aggregate(runs: Sequence[dict]) -> tuple[dict, dict]:
             e["scene"] for e in scenes.values() if e["regrasp"]["failed"] or e["regrasp"]["fell"]),
         "bad_plans": {p: sum(r["planner"] == p and r["status"] == "solved" and r.get("check_ok") is False
                              for r in runs) for p in PLANNERS},
-        "regrasp_ge_baseline_drops_as_zero": sum(
-            (e["regrasp"]["mean_stability_drops_as_zero"] or 0.0) >= (e["direct"]["mean_stability_drops_as_zero"] or 0.0)
-            for e in scenes.values()),
-        "rearrange_regrasp_gt_baseline_drops_as_zero": sum(
-            (e["regrasp"]["mean_stability_drops_as_zero"] or 0.0) > (e["direct"]["mean_stability_drops_as_zero"] or 0.0)
-            for e in rearr),
         "planners": {p: summarize_planner([r for r in runs if r["planner"] == p]) for p in PLANNERS},
     }
     summary["targets_met"] = {
@@ -294,15 +291,15 @@ def markdown_table(scenes: dict, summary: dict, meta: dict) -> str:
         "",
         "Stability = 1/ΔR (capped at 1000), mean over seeds; a planner that fails scores 0. "
         "✗ = runs without a lift (unsolved), ↓ = runs whose grasp dropped the object in simulation "
-        "(scored with the stability measured), ∅ = runs whose pads touched no part of the object when the "
-        "table went away (the object then falls freely without turning, so ΔR ≈ 0 and the stability hits the cap: "
-        "an artefact of the test, not a stable grasp). ΔR (rad) is the mean over runs that lifted. Planning "
+        "(scored 0), ∅ = runs whose pads touched no part of the object (it falls: scored 0). ΔR (rad) is the "
+        "mean over runs that lifted; τ/limit is gravity's torque about the line through the pads' contact "
+        "patches, as simulated, over the scene's `max_holding_torque` (> 1: the grasp cannot hold). Planning "
         "stats are medians over seeds (time includes contention between parallel workers).",
         "",
         "| kind | object | mass (kg) | baseline stability | regrasp stability | baseline ΔR | regrasp ΔR "
-        "| baseline time (s) | regrasp time (s) | regrasp re-plans | baseline / regrasp motion queries "
-        "| check (b / r) |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+        "| baseline / regrasp τ/limit | baseline time (s) | regrasp time (s) | regrasp re-plans "
+        "| baseline / regrasp motion queries | check (b / r) |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for e in sorted(scenes.values(), key=lambda e: (e["kind"] != "rearrange", e["object"])):
         b, g = e["direct"], e["regrasp"]
@@ -314,6 +311,7 @@ def markdown_table(scenes: dict, summary: dict, meta: dict) -> str:
         lines.append(
             f"| {e['kind']} | {e['object']} | {_f(e['mass_kg'])} | {_stab(b)} | {bold}{_stab(g)}{bold} "
             f"| {_f(b['mean_delta_r'], '.4f')} | {_f(g['mean_delta_r'], '.4f')} "
+            f"| {_f(b['mean_torque_ratio'], '.2f')} / {_f(g['mean_torque_ratio'], '.2f')} "
             f"| {_f(b['median_planning_time_s'], '.1f')} | {_f(g['median_planning_time_s'], '.1f')} "
             f"| {_f(g['median_task_replans'], '.0f')} "
             f"| {_f(b['median_motion_queries'], '.0f')} / {_f(g['median_motion_queries'], '.0f')} "
@@ -328,9 +326,6 @@ def markdown_table(scenes: dict, summary: dict, meta: dict) -> str:
         f"- check: verified/solved plans per planner; solved plans failing `check_plan`: baseline "
         f"{summary['bad_plans']['direct']} (expected when `direct` lifts with a low-quality grasp), regrasp "
         f"{summary['bad_plans']['regrasp']}.",
-        f"- scoring drops as 0 instead (not the primary score): regrasp ≥ baseline in "
-        f"{summary['regrasp_ge_baseline_drops_as_zero']}/{summary['scenes']} scenes, strictly higher in "
-        f"{summary['rearrange_regrasp_gt_baseline_drops_as_zero']}/{summary['rearrange_scenes']} rearrange scenes.",
         "",
     ]
     return "\n".join(lines)
