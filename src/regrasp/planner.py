@@ -31,10 +31,10 @@ import numpy as np
 from .analysis import AnalysisSettings, GraspAnalysis, analyze
 from .collision import Situation
 from .errors import InvalidArgumentError, KinematicsError
-from .foliation.constraints import ConstraintKind, ManifoldConstraint, object_pose
+from .foliation.constraints import ConstraintKind, ManifoldConstraint
 from .foliation.intersections import IntersectionSettings, sample_intersections
 from .foliation.records import IntersectionSet
-from .geometry import Transform, rpy_to_matrix
+from .geometry import Transform
 from .kinematics import cartesian_path, translation
 from .motion import MotionPlanner
 from .motion import PlannerSettings as MotionSettings
