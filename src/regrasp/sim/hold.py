@@ -195,11 +195,11 @@ def _pad_contacts(model, data, obj_body: int, pads: tuple[int, int]) -> tuple[bo
 
 
 def _finger_face_pose(model, data, k: int) -> Transform:
-    body = mujoco_id(model, "body", f"{_mjcf.FINGER_JOINTS[k]}_link")
+    body = _mujoco_id(model, "body", f"{_mjcf.FINGER_JOINTS[k]}_link")
     return _pose(data, body)
 
 
-def mujoco_id(model, kind: str, name: str) -> int:
+def _mujoco_id(model, kind: str, name: str) -> int:
     import mujoco  # noqa: PLC0415
 
     obj = {"body": mujoco.mjtObj.mjOBJ_BODY, "geom": mujoco.mjtObj.mjOBJ_GEOM}[kind]
@@ -262,8 +262,11 @@ def _hand_over(data, new_model):
 
 def _contact_torque(model, data, obj: int, palm: int, patches) -> float:
     """m·g·|(a × ẑ)·(c − p)| with p midway between the patch centroids (world, now)."""
-    points = [_finger_face_pose(model, data, k)[:3, :3] @ np.array([pt.centroid[0], 0.0, pt.centroid[1]])
-              + _finger_face_pose(model, data, k)[:3, 3] for k, pt in enumerate(patches) if pt is not None]
+    points = []
+    for k, patch in enumerate(patches):
+        if patch is not None:
+            face = _finger_face_pose(model, data, k)
+            points.append(face[:3, :3] @ np.array([patch.centroid[0], 0.0, patch.centroid[1]]) + face[:3, 3])
     if not points:
         return float("nan")
     p = np.mean(points, axis=0)
