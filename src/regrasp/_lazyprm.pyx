@@ -331,6 +331,7 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
         cbool lazy_trees
         double unknown_edge_factor
         double absorb_spacing
+        double local_fraction
 
     cdef cppclass PlanStats:
         long long collision_checks
@@ -340,6 +341,8 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
         int roadmap_edges
         int searches
         double time_s
+        double t_search, t_validate, t_trees, t_escape, t_grow, t_link
+        int tree_meets, tree_nodes
 
     cdef cppclass LazyPRMCore "regrasp::LazyPRM":
         LazyPRMCore(World* w, const double* lo, const double* hi)
@@ -410,6 +413,7 @@ cdef class LazyPRM:
     cdef int nq
     cdef object user  # keeps a user constraint alive while the core points at it
     cdef public object lower, upper
+    cdef public object last_profile  # where the last plan() spent its time (s), for profiling
 
     def __cinit__(self, CollisionWorld world, lower, upper):
         world._require()
@@ -434,7 +438,7 @@ cdef class LazyPRM:
                   double tree_range, double tree_range_constrained, int tree_rounds, double min_extension,
                   bint partial_extension, double batch_growth, int lazy_routes_per_round,
                   double escape_distance_m, double escape_step_m, bint lazy_trees, double unknown_edge_factor,
-                  double absorb_spacing):
+                  double absorb_spacing, double local_fraction=0.0):
         """Set every planner setting (validated in `regrasp.motion.PlannerSettings`)."""
         vals = dict(resolution_m=resolution_m, max_step=max_step, interp_step=interp_step, stray_factor=stray_factor,
                     tolerance=tolerance, max_edge=max_edge, tree_range=tree_range,
@@ -466,6 +470,9 @@ cdef class LazyPRM:
         if not (np.isfinite(absorb_spacing) and absorb_spacing > 0):
             raise ValueError(f"absorb_spacing must be > 0, got {absorb_spacing}")
         s.unknown_edge_factor, s.absorb_spacing = unknown_edge_factor, absorb_spacing
+        if not (np.isfinite(local_fraction) and 0.0 <= local_fraction <= 1.0):
+            raise ValueError(f"local_fraction must be in [0, 1], got {local_fraction}")
+        s.local_fraction = local_fraction
 
     def set_constraint(self, int kind, int body=0, T_body_object=None, double z0=0.0, up_in_object=(0.0, 0.0, 1.0),
                        user=None):
@@ -562,4 +569,6 @@ cdef class LazyPRM:
         stats = dict(collision_checks=st.collision_checks, samples=st.samples,
                      projections_failed=st.projections_failed, roadmap_nodes=st.roadmap_nodes,
                      roadmap_edges=st.roadmap_edges, searches=st.searches, planning_time_s=st.time_s)
+        self.last_profile = dict(search=st.t_search, validate=st.t_validate, trees=st.t_trees, escape=st.t_escape,
+                                 grow=st.t_grow, link=st.t_link, tree_meets=st.tree_meets, tree_nodes=st.tree_nodes)
         return STATUS[status], out, stats

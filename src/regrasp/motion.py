@@ -68,6 +68,9 @@ class PlannerSettings:
         that routes already proven are reused before new ones are tried.
     absorb_spacing: a solved path enters the roadmap as validated edges with a vertex
         about this often (rad), for the next query on the manifold.
+    local_fraction: share of tree extensions grown from a vertex drawn uniformly from the
+        tree toward a Gaussian sample around it (the rest go from the nearest vertex toward
+        a uniform sample), so that a tree shut in a pocket keeps growing from inside it.
     """
 
     resolution_m: float = 0.01
@@ -87,11 +90,12 @@ class PlannerSettings:
     partial_extension: bool = False
     batch_growth: float = 1.0
     lazy_routes_per_round: int = 8
-    escape_distance_m: float = 0.25
+    escape_distance_m: float = 0.6
     escape_step_m: float = 0.01
     lazy_trees: bool = True
     unknown_edge_factor: float = 6.0
     absorb_spacing: float = 0.3
+    local_fraction: float = 0.3
 
     def __post_init__(self) -> None:
         for name in ("resolution_m", "max_step", "interp_step", "stray_factor", "tolerance", "max_edge", "tree_range",
@@ -109,6 +113,8 @@ class PlannerSettings:
             raise InvalidArgumentError("batch_growth", "must be >= 1", value=self.batch_growth)
         if not (math.isfinite(self.escape_distance_m) and self.escape_distance_m >= 0):
             raise InvalidArgumentError("escape_distance_m", "must be >= 0 m", value=self.escape_distance_m)
+        if not (math.isfinite(self.local_fraction) and 0.0 <= self.local_fraction <= 1.0):
+            raise InvalidArgumentError("local_fraction", "must be in [0, 1]", value=self.local_fraction)
         if self.shortcut_rounds < 0:
             raise InvalidArgumentError("shortcut_rounds", "must be >= 0", value=self.shortcut_rounds)
 

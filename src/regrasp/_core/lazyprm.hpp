@@ -91,11 +91,12 @@ struct PlannerSettings {
   bool partial_extension = false;    // keep the free part of a blocked tree extension
   double batch_growth = 1.0;         // factor on the densification batch after each round
   int lazy_routes_per_round = 8;     // candidate roadmap routes validated per round
-  double escape_distance_m = 0.25;   // Cartesian escape from the query's ends (0: off)
+  double escape_distance_m = 0.6;    // Cartesian escape from the query's ends (0: off)
   double escape_step_m = 0.01;       // its step
   bool lazy_trees = true;            // tree edges are checked only when a route uses them
   double unknown_edge_factor = 1.5;  // search cost of an unchecked edge, per unit length
   double absorb_spacing = 0.3;       // a solved path enters the roadmap with a vertex this often (rad)
+  double local_fraction = 0.3;       // tree extensions from a random tree vertex toward a nearby sample
 };
 
 struct PlanStats {
@@ -106,6 +107,11 @@ struct PlanStats {
   int roadmap_edges = 0;
   int searches = 0;
   double time_s = 0.0;
+  // where the time went (s), for profiling: roadmap search, route validation, tree growth,
+  // escapes, roadmap densification, linking tree vertices into the roadmap
+  double t_search = 0.0, t_validate = 0.0, t_trees = 0.0, t_escape = 0.0, t_grow = 0.0, t_link = 0.0;
+  int tree_meets = 0;     // times the two trees met
+  int tree_nodes = 0;     // vertices in both trees at the end
 };
 
 enum PlanStatus : int { STATUS_SOLVED = 0, STATUS_TIMEOUT = 1, STATUS_INVALID_START = 2, STATUS_INVALID_GOAL = 3 };
@@ -313,7 +319,8 @@ class LazyPRM {
   // ---------------------------------------------------------------- search
   std::vector<double> scratch_;
 
-  bool astar(int s, int g, std::vector<int>& route) {
+  bool astar(int s, int g, std::vector<int>& route, const std::chrono::steady_clock::time_point& deadline,
+             bool known_only = false) {
     const int n = num_vertices();
     std::vector<double> gcost(n, std::numeric_limits<double>::infinity());
     std::vector<int> parent(n, -1);
@@ -326,14 +333,17 @@ class LazyPRM {
     // from the cheapest route, which shortcutting then straightens)
     const double w = settings.unknown_edge_factor;
     open.emplace(w * dist(vertex(s), vertex(g)), s);
+    long long pops = 0;
     while (!open.empty()) {
       const int v = open.top().second;
       open.pop();
       if (closed[v]) continue;
       closed[v] = 1;
+      if ((++pops & 4095) == 0 && std::chrono::steady_clock::now() > deadline) return false;
       if (v == g) break;
       for (const Edge& e : adj[v]) {
         if (edges[e.id].state == INVALID || vstate[e.to] == INVALID) continue;
+        if (known_only && edges[e.id].state != VALID) continue;
         // unchecked edges cost more: reuse what earlier searches proved, try the rest after
         const double c = gcost[v] + e.cost * (edges[e.id].state == VALID ? 1.0 : settings.unknown_edge_factor);
         if (c < gcost[e.to]) {
@@ -526,9 +536,10 @@ class LazyPRM {
 
   // One step from the tree's nearest vertex toward `target`; returns the new vertex, or
   // the vertex at `target` when reached (reached = true), or -1 when blocked.
-  int extend(Tree& t, const double* target, bool& reached, const std::chrono::steady_clock::time_point& deadline) {
+  int extend(Tree& t, const double* target, bool& reached, const std::chrono::steady_clock::time_point& deadline,
+             int from = -1) {
     reached = false;
-    const int near = nearest_in(t, target);
+    const int near = from >= 0 ? from : nearest_in(t, target);
     if (near < 0) return -1;
     const double range = constraint.dim() == 0 ? settings.tree_range : settings.tree_range_constrained;
     const double d = dist(vertex(near), target);
@@ -583,12 +594,32 @@ class LazyPRM {
     std::vector<double> q;
     Tree* a = &ta;
     Tree* b = &tb;
+    std::uniform_real_distribution<double> U(0.0, 1.0);
+    std::normal_distribution<double> N(0.0, 1.0);
+    const double range = constraint.dim() == 0 ? settings.tree_range : settings.tree_range_constrained;
     for (int r = 0; r < rounds; ++r) {
       if ((r & 3) == 0 && std::chrono::steady_clock::now() > deadline) return false;
       ++st.samples;
-      if (!sample(q)) { ++st.projections_failed; std::swap(a, b); continue; }
+      // mostly toward a uniform sample from the tree's nearest vertex (Voronoi bias, which
+      // favours the tree's outer vertices); sometimes from a vertex drawn uniformly from the
+      // tree toward a Gaussian sample around it, so that a tree shut in a pocket (a
+      // pre-grasp in a shelf) keeps growing from inside it and feels its way out
+      int from = -1;
+      bool ok = true;
+      if (settings.local_fraction > 0.0 && a->nodes.size() > 1 && U(rng) < settings.local_fraction) {
+        std::uniform_int_distribution<size_t> pick(0, a->nodes.size() - 1);
+        from = a->nodes[pick(rng)];
+        const double sigma = range / std::sqrt((double)nq);
+        q.resize(nq);
+        for (int i = 0; i < nq; ++i)
+          q[i] = std::min(std::max(vertex(from)[i] + sigma * N(rng), lower[i]), upper[i]);
+        ok = project(q.data());
+      } else {
+        ok = sample(q);
+      }
+      if (!ok) { ++st.projections_failed; std::swap(a, b); continue; }
       bool reached = false;
-      const int v = extend(*a, q.data(), reached, deadline);
+      const int v = extend(*a, q.data(), reached, deadline, from);
       if (v >= 0) {
         // connect the other tree toward the new vertex as far as it goes
         bool met = false;
@@ -616,11 +647,20 @@ class LazyPRM {
           add_valid_edge(meet_s, meet_g, {});
           route = left;
           route.insert(route.end(), right.begin(), right.end());
-          return true;
+          ++st.tree_meets;
+          const auto tv = std::chrono::steady_clock::now();
+          const bool ok = validate(route, deadline);
+          st.t_validate += std::chrono::duration<double>(std::chrono::steady_clock::now() - tv).count();
+          if (ok) return true;
+          // a lazy edge on the way was blocked: drop what hangs below it and grow on
+          // (going back to the roadmap search after every such meeting costs more than it finds)
+          prune(ta);
+          prune(tb);
         }
       }
       std::swap(a, b);
     }
+    st.tree_nodes = (int)(ta.nodes.size() + tb.nodes.size());
     return false;
   }
 
@@ -628,49 +668,85 @@ class LazyPRM {
   // ---------------------------------------------------------------- escapes
   // A query end in a narrow pocket (a pre-grasp inside a shelf) is left most easily the
   // way the gripper came in. From `root`, move the grasp frame along a world direction in
-  // small Cartesian steps (damped least squares on the 6-D frame Jacobian, orientation
-  // held), on the manifold, collision-checked, and hang the states on `tree` as a chain.
+  // small Cartesian steps (damped least squares on the position and approach-axis rows of
+  // the frame Jacobian, joints at a limit held there, shorter steps near a singularity),
+  // on the manifold, collision-checked, and hang the states on `tree` as a chain.
   void escape(Tree& tree, int root, const Vec3& direction, const std::chrono::steady_clock::time_point& deadline) {
     if (ee_body < 0 || settings.escape_distance_m <= 0.0) return;
     std::vector<double> cur(vertex(root), vertex(root) + nq), next(nq), full(6 * nq), buf;
     std::vector<Tf> bodies;
+    std::vector<char> locked(nq);
     int last = root;
     std::vector<double> since(vertex(root), vertex(root) + nq);
     const int steps = (int)std::ceil(settings.escape_distance_m / settings.escape_step_m);
+    Eigen::Matrix<double, 5, Eigen::Dynamic> J(5, nq);
+    auto keep = [&]() {
+      if (dist(cur.data(), vertex(last)) < 1e-9) return;
+      buf.clear();
+      densify(vertex(last), cur.data(), buf);
+      buf.resize(buf.size() - nq);
+      const int v = add_vertex(cur.data(), VALID, false);
+      add_valid_edge(last, v, buf);
+      tree.nodes.push_back(v);
+      tree.parent[v] = last;
+      last = v;
+      since = cur;
+    };
     for (int k = 0; k < steps; ++k) {
       if (std::chrono::steady_clock::now() > deadline) break;
       world->chain.forward(cur.data(), world->gripper, bodies);
       const Tf g = bodies[ee_body] * body_grasp;
       world->chain.point_jacobian(bodies, ee_body, g.p, full.data());
-      Eigen::Map<Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>> J(full.data(), 6, nq);
-      Eigen::Matrix<double, 6, 1> v;
+      // the task: the grasp frame's origin moves along `direction` while its approach axis
+      // (x) keeps its direction; the roll about that axis is free (5-D), so the arm keeps
+      // some redundancy for the joints that sit at their limits
+      const Vec3 e1 = g.R.col(1), e2 = g.R.col(2);
+      for (int i = 0; i < nq; ++i) {
+        for (int r = 0; r < 3; ++r) J(r, i) = full[r * nq + i];
+        const Vec3 w(full[3 * nq + i], full[4 * nq + i], full[5 * nq + i]);
+        J(3, i) = e1.dot(w);
+        J(4, i) = e2.dot(w);
+      }
+      Eigen::Matrix<double, 5, 1> v;
       v.head<3>() = direction * settings.escape_step_m;
-      v.tail<3>().setZero();
-      Eigen::Matrix<double, 6, 6> JJt = J * J.transpose();
-      JJt.diagonal().array() += 1e-4;
-      Eigen::VectorXd dq = J.transpose() * JJt.ldlt().solve(v);
-      for (int i = 0; i < nq; ++i) next[i] = cur[i] + dq(i);
+      v.tail<2>().setZero();
+      // damped least squares; a joint the step would push past a limit is held there and
+      // the step is solved again without it
+      std::fill(locked.begin(), locked.end(), 0);
+      Eigen::VectorXd dq(nq);
+      for (int pass = 0; pass <= nq; ++pass) {
+        Eigen::Matrix<double, 5, Eigen::Dynamic> Jl = J;
+        for (int i = 0; i < nq; ++i)
+          if (locked[i]) Jl.col(i).setZero();
+        Eigen::Matrix<double, 5, 5> JJt = Jl * Jl.transpose();
+        JJt.diagonal().array() += 1e-3;
+        dq = Jl.transpose() * JJt.ldlt().solve(v);
+        bool more = false;
+        for (int i = 0; i < nq; ++i) {
+          if (locked[i]) continue;
+          const double x = cur[i] + dq(i);
+          if (x < lower[i] || x > upper[i]) { locked[i] = 1; more = true; }
+        }
+        if (!more) break;
+      }
+      // near a singularity the joints would jump: take a shorter step instead
+      double biggest = 0.0;
+      for (int i = 0; i < nq; ++i) biggest = std::max(biggest, std::abs(dq(i)));
+      const double scale = biggest > 0.5 * settings.max_step ? 0.5 * settings.max_step / biggest : 1.0;
+      for (int i = 0; i < nq; ++i) next[i] = cur[i] + scale * dq(i);
+      if (!within_limits(next.data())) break;
       if (!project(next.data())) break;
       double worst = 0.0;
       for (int i = 0; i < nq; ++i) worst = std::max(worst, std::abs(next[i] - cur[i]));
       if (worst > settings.max_step) break;  // a singularity: the joints jump
       if (!world->valid(next.data()) || !world->edge_valid(cur.data(), next.data(), settings.resolution_m, scratch_)) break;
       cur = next;
-      // keep a tree vertex every max_step of joint motion, and at the end
+      // keep a tree vertex every max_step of joint motion
       double moved = 0.0;
       for (int i = 0; i < nq; ++i) moved = std::max(moved, std::abs(cur[i] - since[i]));
-      if (moved >= 0.5 * settings.max_step || k == steps - 1) {
-        buf.clear();
-        densify(vertex(last), cur.data(), buf);
-        buf.resize(buf.size() - nq);
-        const int v = add_vertex(cur.data(), VALID, false);
-        add_valid_edge(last, v, buf);
-        tree.nodes.push_back(v);
-        tree.parent[v] = last;
-        last = v;
-        since = cur;
-      }
+      if (moved >= settings.max_step) keep();
     }
+    keep();  // and where the escape ended
   }
 
   void seed_escapes(Tree& tree, int root, const std::chrono::steady_clock::time_point& deadline) {
@@ -713,6 +789,23 @@ class LazyPRM {
   }
 
   // ---------------------------------------------------------------- query
+  // The roadmap vertex for a query's (valid) end: the vertex already at that configuration
+  // when an earlier query or path left one there (a repeated query then finds its proven
+  // route without a new, unchecked edge to it), else a new vertex linked to its neighbours.
+  int query_end(const double* q) {
+    const int n = num_vertices();
+    for (int i = 0; i < n; ++i) {
+      if (vstate[i] == INVALID || dist(vertex(i), q) > 1e-12) continue;
+      vstate[i] = VALID;
+      query_vertex[i] = 1;
+      connect(i);  // vertices added since it was linked
+      return i;
+    }
+    const int v = add_vertex(q, VALID, true);
+    connect(v);
+    return v;
+  }
+
   int plan(const double* start, const double* goal, double time_limit_s, unsigned long long seed,
            std::vector<double>& path, PlanStats& st) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -732,13 +825,11 @@ class LazyPRM {
     clear_query();
     if (!world->valid(start)) return finish(STATUS_INVALID_START);
     if (!world->valid(goal)) return finish(STATUS_INVALID_GOAL);
-    const int s = add_vertex(start, VALID, true);
-    connect(s);
-    const int g = add_vertex(goal, VALID, true);
-    connect(g);
+    const int s = query_end(start);
+    const int g = query_end(goal);
     // the direct connection is one more lazy edge: the search tries it first (it is the
     // shortest), and only once per pair of ends
-    bool linked_sg = false;
+    bool linked_sg = s == g;
     for (const Edge& e : adj[s]) linked_sg |= e.to == g;
     if (!linked_sg) add_lazy_edge(s, g);
     std::vector<int> route;
@@ -761,19 +852,51 @@ class LazyPRM {
       }
     };
     double batch = settings.batch;
-    size_t linked_s = 0, linked_g = 0;  // tree vertices already linked into the roadmap
+    std::vector<char> linked;  // tree vertices already linked into the roadmap
     auto link_trees = [&]() {
-      for (; linked_s < ts.nodes.size(); ++linked_s) connect(ts.nodes[linked_s]);
-      for (; linked_g < tg.nodes.size(); ++linked_g) connect(tg.nodes[linked_g]);
+      linked.resize(num_vertices(), 0);
+      int n = 0;
+      for (const Tree* t : {&ts, &tg})
+        for (int v : t->nodes) {
+          if (linked[v]) continue;
+          if ((++n & 15) == 0 && std::chrono::steady_clock::now() > deadline) return;
+          linked[v] = 1;
+          connect(v);
+        }
     };
-    while (std::chrono::steady_clock::now() < deadline) {
+    int tree_rounds = settings.tree_rounds;
+    using clk = std::chrono::steady_clock;
+    auto lap = [](clk::time_point& since, double& acc) {
+      const auto now = clk::now();
+      acc += std::chrono::duration<double>(now - since).count();
+      since = now;
+    };
+    {
+      // a route made only of edges proven by earlier queries (a repeated query, or ends an
+      // earlier path passed through) is taken as it is: the weighted search below, which
+      // also tries unchecked edges, could prefer a shorter unchecked route and pay for it
+      auto tp = clk::now();
+      ++st.searches;
+      const bool found = astar(s, g, route, deadline, true);
+      lap(tp, st.t_search);
+      if (found && validate(route, deadline)) {
+        emit(route);
+        return finish(STATUS_SOLVED);
+      }
+    }
+    while (clk::now() < deadline) {
+      auto tp = clk::now();
       // 1. the roadmap (what earlier queries left), searched lazily: a bounded number of
       //    candidate routes per round, so invalid lazy edges cannot eat the whole budget
       for (int tries = 0; tries < settings.lazy_routes_per_round; ++tries) {
-        if (std::chrono::steady_clock::now() > deadline) break;
+        if (clk::now() > deadline) break;
         ++st.searches;
-        if (!astar(s, g, route)) break;
-        if (validate(route, deadline)) {
+        const bool found = astar(s, g, route, deadline);
+        lap(tp, st.t_search);
+        if (!found) break;
+        const bool ok = validate(route, deadline);
+        lap(tp, st.t_validate);
+        if (ok) {
           emit(route);
           link_trees();
           return finish(STATUS_SOLVED);
@@ -784,21 +907,27 @@ class LazyPRM {
         seed_escapes(ts, s, deadline);
         seed_escapes(tg, g, deadline);
         escaped = true;
+        lap(tp, st.t_escape);
       }
-      if (grow_trees(ts, tg, s, g, settings.tree_rounds, deadline, st, route)) {
-        if (validate(route, deadline)) {
-          route_was_known_ = false;  // a new route between the trees, even if checked as it grew
-          emit(route);
-          link_trees();  // for the next query on this manifold
-          return finish(STATUS_SOLVED);
-        }
-        prune(ts);
-        prune(tg);
-        continue;  // the roadmap search may route around the invalid edge
+      const double validated_before = st.t_validate;
+      const bool met = grow_trees(ts, tg, s, g, tree_rounds, deadline, st, route);
+      // each round the roadmap did not answer, the trees get twice as many extensions
+      // before it is searched and densified again: its search and linking grow with its
+      // size, and a query the roadmap cannot answer is one for the trees
+      tree_rounds = std::min(2 * tree_rounds, 64 * settings.tree_rounds);
+      lap(tp, st.t_trees);
+      st.t_trees -= st.t_validate - validated_before;  // meetings validated in there count apart
+      if (met) {  // a validated route between the trees
+        route_was_known_ = false;  // a new route between the trees, even if checked as it grew
+        emit(route);
+        link_trees();  // for the next query on this manifold
+        return finish(STATUS_SOLVED);
       }
       // 3. densify the roadmap, and link the new tree vertices into it
       grow((int)batch, deadline, st);
+      lap(tp, st.t_grow);
       link_trees();
+      lap(tp, st.t_link);
       batch = std::min(batch * settings.batch_growth, 4096.0);
     }
     return finish(STATUS_TIMEOUT);

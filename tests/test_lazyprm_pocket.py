@@ -1,0 +1,128 @@
+"""The LazyPRM on goals in a narrow pocket (MotionBenchMaker bookshelf pre-grasps): the
+Cartesian escape out of the shelf, local tree growth, seeded determinism, the time limit,
+and a repeated query answered from the roadmap without new vertices."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from regrasp import _lazyprm
+from regrasp.errors import InvalidArgumentError
+from regrasp.io import load_query
+from regrasp.motion import MotionPlanner, PlannerSettings, check_path
+from regrasp.scene import Scene
+from regrasp.trajectory import PathStatus
+
+SHARED = Path(__file__).resolve().parents[2] / "shared"
+SHELF = SHARED / "queries" / "mbm" / "bookshelf_small"
+PEER = SHARED / "queries" / "peer"
+needs_shelf = pytest.mark.skipif(not SHELF.is_dir(), reason="shared/queries is not beside the repository")
+needs_peer = pytest.mark.skipif(not PEER.is_dir(), reason="shared/queries is not beside the repository")
+
+
+def _shelf(name: str, settings: PlannerSettings = PlannerSettings()):
+    query = load_query(SHELF / f"{name}.json")
+    return MotionPlanner(Scene.from_query(query), settings), query
+
+
+def _plan(planner: MotionPlanner, query, seed: int, time_limit_s: float = 30.0):
+    return planner.plan(query.start, query.goal, constraint=query.constraint, gripper_opening_m=query.gripper_opening,
+                        time_limit_s=time_limit_s, seed=seed)
+
+
+def _checked(planner: MotionPlanner, query, result) -> list[str]:
+    (manifold,) = planner._manifolds.values()
+    return check_path(planner.scene, result.path, checker=manifold.checker)
+
+
+@needs_shelf
+@pytest.mark.parametrize("name", ["0011", "0016"])
+def test_a_goal_deep_in_the_shelf_is_reached_and_the_path_passes_the_check(name: str) -> None:
+    # both goals sit with the forearm inside the shelf: the approach-axis escape (joints at
+    # a limit held, roll about the approach axis free) carries the goal tree out
+    planner, query = _shelf(name)
+    result = _plan(planner, query, seed=0)
+    assert result.status is PathStatus.SOLVED, result.reason
+    assert _checked(planner, query, result) == []
+    np.testing.assert_allclose(result.path[0], planner.scene.joint_vector(query.start), atol=1e-9)
+    np.testing.assert_allclose(result.path[-1], planner.scene.joint_vector(query.goal), atol=1e-9)
+
+
+@needs_shelf
+def test_the_escape_and_local_growth_can_be_turned_off_and_the_planner_still_answers() -> None:
+    planner, query = _shelf("0003", PlannerSettings(escape_distance_m=0.0, local_fraction=0.0))
+    result = _plan(planner, query, seed=1)
+    assert result.status is PathStatus.SOLVED, result.reason
+    assert _checked(planner, query, result) == []
+
+
+@needs_shelf
+def test_same_seed_same_path_in_the_shelf() -> None:
+    paths = []
+    for _ in range(2):
+        planner, query = _shelf("0010")
+        result = _plan(planner, query, seed=5)
+        assert result.solved, result.reason
+        paths.append(result.path)
+    np.testing.assert_array_equal(paths[0], paths[1])
+
+
+@needs_shelf
+def test_a_tiny_time_limit_in_the_shelf_times_out_without_a_path() -> None:
+    planner, query = _shelf("0013")
+    result = _plan(planner, query, seed=0, time_limit_s=1e-3)
+    assert result.status is PathStatus.TIMEOUT
+    assert len(result.path) == 0
+
+
+@needs_peer
+@pytest.mark.parametrize("name", ["unconstrained", "slide", "transfer"])
+def test_a_repeated_query_reuses_its_ends_and_its_proven_route(name: str) -> None:
+    # the ends of the first query are roadmap vertices now: the same query again adds no
+    # vertex and follows the absorbed (already checked, shortcut) path
+    query = load_query(PEER / f"{name}.json")
+    planner = MotionPlanner(Scene.from_query(query))
+    first = _plan(planner, query, seed=0, time_limit_s=10.0)
+    second = _plan(planner, query, seed=1, time_limit_s=10.0)
+    assert first.solved and second.solved
+    assert second.stats.roadmap_nodes == first.stats.roadmap_nodes
+    assert second.stats.samples == 0
+    np.testing.assert_array_equal(first.path, second.path)
+    assert _checked(planner, query, second) == []
+
+
+@needs_peer
+def test_a_second_query_between_other_ends_on_the_same_manifold_still_solves() -> None:
+    query = load_query(PEER / "unconstrained.json")
+    planner = MotionPlanner(Scene.from_query(query))
+    first = _plan(planner, query, seed=0, time_limit_s=10.0)
+    assert first.solved
+    middle = first.path[len(first.path) // 2]
+    back = planner.plan(middle, query.start, gripper_opening_m=query.gripper_opening, time_limit_s=10.0, seed=2)
+    assert back.solved and back.stats.roadmap_reused
+    assert _checked(planner, query, back) == []
+    np.testing.assert_allclose(back.path[0], middle, atol=1e-9)
+
+
+def test_local_fraction_is_validated() -> None:
+    with pytest.raises(InvalidArgumentError, match="local_fraction"):
+        PlannerSettings(local_fraction=1.5)
+    with pytest.raises(InvalidArgumentError, match="local_fraction"):
+        PlannerSettings(local_fraction=float("nan"))
+
+
+@needs_peer
+def test_the_compiled_planner_rejects_a_bad_local_fraction() -> None:
+    query = load_query(PEER / "unconstrained.json")
+    planner = MotionPlanner(Scene.from_query(query))
+    robot = planner.scene.robot
+    prm = _lazyprm.LazyPRM(planner._fresh_checker().world, robot.lower, robot.upper)
+    from dataclasses import asdict
+
+    values = asdict(PlannerSettings())
+    values["local_fraction"] = -0.1
+    with pytest.raises(ValueError, match="local_fraction"):
+        prm.configure(**values)
