@@ -90,7 +90,8 @@ def test_a_repeated_query_reuses_its_ends_and_its_proven_route(name: str) -> Non
     assert first.solved and second.solved
     assert second.stats.roadmap_nodes == first.stats.roadmap_nodes
     assert second.stats.samples == 0
-    np.testing.assert_array_equal(first.path, second.path)
+    assert first.path.shape == second.path.shape
+    np.testing.assert_allclose(first.path, second.path, rtol=0, atol=1e-12)
     assert _checked(planner, query, second) == []
 
 

@@ -464,6 +464,7 @@ class LazyPRM {
   struct Tree {
     std::vector<int> nodes;
     std::unordered_map<int, int> parent;
+    int tried = 0, grown = 0;  // extensions toward samples attempted / that added a vertex
   };
 
   int add_valid_edge(int a, int b, const std::vector<double>& interior_from_a) {
@@ -590,7 +591,7 @@ class LazyPRM {
 
   // Grow both trees for `rounds` extensions; on meeting, fill `route` (s ... g).
   bool grow_trees(Tree& ta, Tree& tb, int s, int g, int rounds, const std::chrono::steady_clock::time_point& deadline,
-                  PlanStats& st, std::vector<int>& route) {
+                  PlanStats& st, std::vector<int>& route, double local_fraction) {
     std::vector<double> q;
     Tree* a = &ta;
     Tree* b = &tb;
@@ -606,7 +607,7 @@ class LazyPRM {
       // pre-grasp in a shelf) keeps growing from inside it and feels its way out
       int from = -1;
       bool ok = true;
-      if (settings.local_fraction > 0.0 && a->nodes.size() > 1 && U(rng) < settings.local_fraction) {
+      if (local_fraction > 0.0 && a->nodes.size() > 1 && U(rng) < local_fraction) {
         std::uniform_int_distribution<size_t> pick(0, a->nodes.size() - 1);
         from = a->nodes[pick(rng)];
         const double sigma = range / std::sqrt((double)nq);
@@ -620,7 +621,9 @@ class LazyPRM {
       if (!ok) { ++st.projections_failed; std::swap(a, b); continue; }
       bool reached = false;
       const int v = extend(*a, q.data(), reached, deadline, from);
+      ++a->tried;
       if (v >= 0) {
+        ++a->grown;
         // connect the other tree toward the new vertex as far as it goes
         bool met = false;
         int last = -1;
@@ -865,6 +868,7 @@ class LazyPRM {
         }
     };
     int tree_rounds = settings.tree_rounds;
+    int tree_round = 0;
     using clk = std::chrono::steady_clock;
     auto lap = [](clk::time_point& since, double& acc) {
       const auto now = clk::now();
@@ -903,14 +907,19 @@ class LazyPRM {
         }
       }
       // 2. grow trees from both ends into the roadmap; where they meet, check the route
-      if (!escaped) {
-        seed_escapes(ts, s, deadline);
-        seed_escapes(tg, g, deadline);
+      // a first round of plain RRT-Connect answers the open queries; when it does not,
+      // an end may sit in a pocket: escapes out of it, and local growth from inside
+      // (from an end whose tree is boxed in: most of its extensions were blocked)
+      if (!escaped && tree_round > 0) {
+        if (2 * ts.grown < ts.tried) seed_escapes(ts, s, deadline);
+        if (2 * tg.grown < tg.tried) seed_escapes(tg, g, deadline);
         escaped = true;
         lap(tp, st.t_escape);
       }
       const double validated_before = st.t_validate;
-      const bool met = grow_trees(ts, tg, s, g, tree_rounds, deadline, st, route);
+      const bool met = grow_trees(ts, tg, s, g, tree_rounds, deadline, st, route,
+                                  tree_round > 0 ? settings.local_fraction : 0.0);
+      ++tree_round;
       // each round the roadmap did not answer, the trees get twice as many extensions
       // before it is searched and densified again: its search and linking grow with its
       // size, and a query the roadmap cannot answer is one for the trees
