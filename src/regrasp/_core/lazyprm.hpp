@@ -143,6 +143,7 @@ class LazyPRM {
   struct EdgeData {
     int a, b;  // a < b
     char state = UNKNOWN;
+    int proven = -1;  // the query that validated it (or added it valid)
     std::vector<double> path;  // interior waypoints from a to b (constrained edges), flattened
   };
   std::vector<double> verts;     // flattened nq x N
@@ -150,6 +151,7 @@ class LazyPRM {
   std::vector<std::vector<Edge>> adj;
   std::vector<EdgeData> edges;
   std::vector<char> query_vertex;  // start/goal of the current query, dropped by clear_query
+  int query_no_ = 0;               // queries planned so far on this roadmap
   std::mt19937_64 rng{0};
 
   int num_vertices() const { return (int)vstate.size(); }
@@ -391,6 +393,7 @@ class LazyPRM {
         return false;
       }
       e.state = VALID;
+      e.proven = query_no_;
       e.path.assign(buf.begin(), buf.end() - nq);  // interior waypoints
     }
     return true;
@@ -429,9 +432,9 @@ class LazyPRM {
   }
 
   // Shortcut: replace the stretch between two random waypoints by a direct (manifold) path.
-  void shortcut(std::vector<double>& path, const std::chrono::steady_clock::time_point& deadline) {
+  void shortcut(std::vector<double>& path, int rounds, const std::chrono::steady_clock::time_point& deadline) {
     std::vector<double> buf;
-    for (int round = 0; round < settings.shortcut_rounds; ++round) {
+    for (int round = 0; round < rounds; ++round) {
       const int n = (int)path.size() / nq;
       if (n < 3 || std::chrono::steady_clock::now() > deadline) return;
       std::uniform_int_distribution<int> U(0, n - 1);
@@ -472,6 +475,7 @@ class LazyPRM {
     e.a = std::min(a, b);
     e.b = std::max(a, b);
     e.state = VALID;
+    e.proven = query_no_;
     if (a == e.a) {
       e.path = interior_from_a;
     } else {
@@ -815,6 +819,7 @@ class LazyPRM {
     const auto deadline = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                    std::chrono::duration<double>(time_limit_s));
     const long long checks0 = world->checks;
+    ++query_no_;
     rng.seed(seed);
     path.clear();
     st = PlanStats{};
@@ -849,8 +854,18 @@ class LazyPRM {
         if (dist(&path[k * nq], &unique[unique.size() - nq]) > 1e-12)
           unique.insert(unique.end(), path.begin() + k * nq, path.begin() + (k + 1) * nq);
       path.swap(unique);
-      if (!route_was_known_) {  // a route proven earlier was shortcut and absorbed then
-        shortcut(path, deadline);
+      // the stretches proven by earlier queries were shortcut and absorbed then: shortcut
+      // in proportion to the part of the route this query added
+      double fresh = 0.0, total = 0.0;
+      for (size_t k = 0; k + 1 < r.size(); ++k) {
+        const int id = edge_between(r[k], r[k + 1]);
+        const double c = dist(vertex(r[k]), vertex(r[k + 1]));
+        total += c;
+        if (id >= 0 && edges[id].proven == query_no_) fresh += c;
+      }
+      if (!route_was_known_ && fresh > 0.0) {
+        const int rounds = (int)std::ceil(settings.shortcut_rounds * std::min(1.0, fresh / std::max(total, 1e-12)));
+        shortcut(path, rounds, deadline);
         absorb(path, s, g);
       }
     };
