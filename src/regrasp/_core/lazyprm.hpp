@@ -152,6 +152,7 @@ class LazyPRM {
   std::vector<EdgeData> edges;
   std::vector<char> query_vertex;  // start/goal of the current query, dropped by clear_query
   int query_no_ = 0;               // queries planned so far on this roadmap
+  std::vector<int> invalidated_;   // edges found invalid during the current query, in order
   std::mt19937_64 rng{0};
 
   int num_vertices() const { return (int)vstate.size(); }
@@ -390,6 +391,7 @@ class LazyPRM {
       const bool ok = steer(vertex(e.a), vertex(e.b), buf, deadline);
       if (!ok) {
         e.state = INVALID;
+        invalidated_.push_back(id);
         return false;
       }
       e.state = VALID;
@@ -466,8 +468,14 @@ class LazyPRM {
   // edges are roadmap vertices and validated edges, so what one query grows the next reuses.
   struct Tree {
     std::vector<int> nodes;
-    std::unordered_map<int, int> parent;
-    int tried = 0, grown = 0;  // extensions toward samples attempted / that added a vertex
+    std::vector<int> parent_of;  // by vertex id; -1: the root, or not in the tree
+    int tried = 0, grown = 0;    // extensions toward samples attempted / that added a vertex
+    size_t pruned_upto = 0;      // invalidated edges (LazyPRM::invalidated_) already pruned for
+    int parent(int v) const { return v < (int)parent_of.size() ? parent_of[v] : -1; }
+    void set_parent(int v, int p) {
+      if (v >= (int)parent_of.size()) parent_of.resize(v + 1, -1);
+      parent_of[v] = p;
+    }
   };
 
   int add_valid_edge(int a, int b, const std::vector<double>& interior_from_a) {
@@ -511,17 +519,25 @@ class LazyPRM {
 
   // Drop from a tree every vertex whose way to the root crosses an edge found invalid
   // (the vertices stay in the roadmap). Parents always precede children in `nodes`.
+  // Only the edges invalidated since the tree was last pruned can cut it: when none of
+  // them is a tree edge, nothing is scanned.
   void prune(Tree& t) {
+    bool cut = false;
+    for (; t.pruned_upto < invalidated_.size(); ++t.pruned_upto) {
+      const EdgeData& e = edges[invalidated_[t.pruned_upto]];
+      cut |= t.parent(e.b) == e.a || t.parent(e.a) == e.b;
+    }
+    if (!cut) return;
     std::vector<int> keep;
-    std::unordered_map<int, char> dead;
+    keep.reserve(t.nodes.size());
+    std::vector<char> dead(num_vertices(), 0);
     for (size_t k = 0; k < t.nodes.size(); ++k) {
       const int v = t.nodes[k];
-      auto it = t.parent.find(v);
-      if (k == 0 || it == t.parent.end()) { keep.push_back(v); continue; }
-      const int p = it->second;
-      if (dead.count(p) || edge_state(p, v) == INVALID) {
+      const int p = t.parent(v);
+      if (k == 0 || p < 0) { keep.push_back(v); continue; }
+      if (dead[p] || edge_state(p, v) == INVALID) {
         dead[v] = 1;
-        t.parent.erase(it);
+        t.set_parent(v, -1);
       } else {
         keep.push_back(v);
       }
@@ -562,7 +578,7 @@ class LazyPRM {
       const int v = add_vertex(q.data(), VALID, false);
       add_lazy_edge(near, v);
       t.nodes.push_back(v);
-      t.parent[v] = near;
+      t.set_parent(v, near);
       return v;
     }
     std::vector<double> buf;
@@ -589,7 +605,7 @@ class LazyPRM {
     buf.resize(buf.size() - nq);  // interior only
     add_valid_edge(near, v, buf);
     t.nodes.push_back(v);
-    t.parent[v] = near;
+    t.set_parent(v, near);
     return v;
   }
 
@@ -633,7 +649,9 @@ class LazyPRM {
         int last = -1;
         for (int guard = 0; guard < 64; ++guard) {
           bool hit = false;
-          const int w = extend(*b, vertex(v), hit, deadline);
+          // after the first step the connection goes on from the vertex it just added
+          // (RRT-Connect's straight "connect"), without a nearest search over the tree
+          const int w = extend(*b, vertex(v), hit, deadline, last);
           if (w < 0) break;
           last = w;
           if (hit) { met = true; break; }
@@ -645,10 +663,10 @@ class LazyPRM {
           const int meet_s = (a == &ta) ? v : last;
           const int meet_g = (a == &ta) ? last : v;
           std::vector<int> left, right;
-          for (int x = meet_s; x != s; x = from_s.parent.at(x)) left.push_back(x);
+          for (int x = meet_s; x != s; x = from_s.parent(x)) left.push_back(x);
           left.push_back(s);
           std::reverse(left.begin(), left.end());
-          for (int x = meet_g; x != g; x = from_g.parent.at(x)) right.push_back(x);
+          for (int x = meet_g; x != g; x = from_g.parent(x)) right.push_back(x);
           right.push_back(g);
           // meet_s and meet_g are the same configuration: join them with a zero-length edge
           add_valid_edge(meet_s, meet_g, {});
@@ -695,7 +713,7 @@ class LazyPRM {
       const int v = add_vertex(cur.data(), VALID, false);
       add_valid_edge(last, v, buf);
       tree.nodes.push_back(v);
-      tree.parent[v] = last;
+      tree.set_parent(v, last);
       last = v;
       since = cur;
     };
@@ -820,6 +838,7 @@ class LazyPRM {
                                    std::chrono::duration<double>(time_limit_s));
     const long long checks0 = world->checks;
     ++query_no_;
+    invalidated_.clear();
     rng.seed(seed);
     path.clear();
     st = PlanStats{};
@@ -871,16 +890,31 @@ class LazyPRM {
     };
     double batch = settings.batch;
     std::vector<char> linked;  // tree vertices already linked into the roadmap
-    auto link_trees = [&]() {
+    auto link_trees = [&](bool solved) {
+      // once solved, linking is for the next query: it may take a tenth of this one's time
+      auto until = deadline;
+      if (solved) {
+        const auto now = std::chrono::steady_clock::now();
+        until = std::min(deadline, now + (now - t0) / 10);
+      }
+      // each link is a scan of the whole roadmap: between rounds, a big tree is linked
+      // through an even sample of its new vertices (the others stay reachable along
+      // their tree edges), about as many as the densification adds
       linked.resize(num_vertices(), 0);
-      int n = 0;
+      std::vector<int> fresh;
       for (const Tree* t : {&ts, &tg})
-        for (int v : t->nodes) {
-          if (linked[v]) continue;
-          if ((++n & 15) == 0 && std::chrono::steady_clock::now() > deadline) return;
-          linked[v] = 1;
-          connect(v);
-        }
+        for (int v : t->nodes)
+          if (!linked[v]) fresh.push_back(v);
+      const size_t cap = solved ? fresh.size() : (size_t)std::max(4.0 * batch, 256.0);
+      const double stride = fresh.size() > cap ? (double)fresh.size() / cap : 1.0;
+      int n = 0;
+      for (double x = 0.0; x < (double)fresh.size(); x += stride) {
+        const int v = fresh[(size_t)x];
+        if ((++n & 15) == 0 && std::chrono::steady_clock::now() > until) return;
+        linked[v] = 1;
+        connect(v);
+      }
+      for (int v : fresh) linked[v] = 1;  // the rest are not linked later either
     };
     int tree_rounds = settings.tree_rounds;
     int tree_round = 0;
@@ -917,7 +951,7 @@ class LazyPRM {
         lap(tp, st.t_validate);
         if (ok) {
           emit(route);
-          link_trees();
+          link_trees(true);
           return finish(STATUS_SOLVED);
         }
       }
@@ -944,13 +978,13 @@ class LazyPRM {
       if (met) {  // a validated route between the trees
         route_was_known_ = false;  // a new route between the trees, even if checked as it grew
         emit(route);
-        link_trees();  // for the next query on this manifold
+        link_trees(true);  // for the next query on this manifold
         return finish(STATUS_SOLVED);
       }
       // 3. densify the roadmap, and link the new tree vertices into it
       grow((int)batch, deadline, st);
       lap(tp, st.t_grow);
-      link_trees();
+      link_trees(false);
       lap(tp, st.t_link);
       batch = std::min(batch * settings.batch_growth, 4096.0);
     }
