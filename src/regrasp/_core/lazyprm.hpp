@@ -267,6 +267,30 @@ class LazyPRM {
       for (int i = 0; i < nq; ++i) out.push_back(a[i] + (b[i] - a[i]) * k / n);
   }
 
+  // The straight segment a->b as path waypoints (densify), checked piece by piece exactly
+  // as a path is checked (each waypoint, and each piece at the check resolution), so that
+  // a path the planner returns passes check_path on the same states; pieces are visited in
+  // bisection (van der Corput) order so that a collision in the middle is found early.
+  // The endpoint a is the caller's to check.
+  bool free_segment(const double* a, const double* b, std::vector<double>& out) {
+    out.clear();
+    densify(a, b, out);
+    const int n = (int)out.size() / nq;
+    int levels = 0;
+    while ((1 << levels) < n) ++levels;
+    const int denom = 1 << levels;
+    for (int k = 0; k < denom; ++k) {
+      int rev = 0;
+      for (int bit = 0; bit < levels; ++bit)
+        if (k & (1 << bit)) rev |= 1 << (levels - 1 - bit);
+      if (rev >= n) continue;
+      const double* from = rev == 0 ? a : &out[(size_t)(rev - 1) * nq];
+      const double* to = &out[(size_t)rev * nq];
+      if (!world->valid(to) || !world->edge_valid(from, to, settings.resolution_m, scratch_)) return false;
+    }
+    return true;
+  }
+
   // Waypoints from a to b (excluding a, including b), each step <= max_step in every
   // joint, on the manifold and collision-checked. Returns false when the manifold path
   // strays, stalls or collides.
@@ -274,10 +298,8 @@ class LazyPRM {
     out.clear();
     std::vector<double> cur(a, a + nq), next(nq);
     if (constraint.dim() == 0) {
-      // straight segment, checked as one edge, densified for the max_step rule
-      if (!world->edge_valid(a, b, settings.resolution_m, scratch_)) return false;
-      densify(a, b, out);
-      return true;
+      // straight segment, densified for the max_step rule and checked as its pieces
+      return free_segment(a, b, out);
     }
     double remaining = dist(a, b);
     int guard = 0;
@@ -595,8 +617,8 @@ class LazyPRM {
         // the last state the walk found free (checked, and reached at the check resolution)
         for (int i = 0; i < nq; ++i) q[i] = vertex(near)[i] + frac * (q[i] - vertex(near)[i]);
       }
-      // [near, q] lies within the part just walked at the check resolution: no re-check
-      densify(vertex(near), q.data(), buf);
+      // the path's pieces are what a path check checks: check them as such
+      if (!free_segment(vertex(near), q.data(), buf)) return -1;
     } else {
       if (!world->valid(q.data())) return -1;
       if (!steer(vertex(near), q.data(), buf, deadline)) return -1;
@@ -706,12 +728,12 @@ class LazyPRM {
     const int steps = (int)std::ceil(settings.escape_distance_m / settings.escape_step_m);
     Eigen::Matrix<double, 5, Eigen::Dynamic> J(5, nq);
     auto keep = [&]() {
-      if (dist(cur.data(), vertex(last)) < 1e-9) return;
-      buf.clear();
-      densify(vertex(last), cur.data(), buf);
+      if (buf.empty()) return;
+      // the edge's waypoints are the very steps that were checked (the last one is cur)
       buf.resize(buf.size() - nq);
       const int v = add_vertex(cur.data(), VALID, false);
       add_valid_edge(last, v, buf);
+      buf.clear();
       tree.nodes.push_back(v);
       tree.set_parent(v, last);
       last = v;
@@ -766,6 +788,7 @@ class LazyPRM {
       if (worst > settings.max_step) break;  // a singularity: the joints jump
       if (!world->valid(next.data()) || !world->edge_valid(cur.data(), next.data(), settings.resolution_m, scratch_)) break;
       cur = next;
+      buf.insert(buf.end(), cur.begin(), cur.end());
       // keep a tree vertex every max_step of joint motion
       double moved = 0.0;
       for (int i = 0; i < nq; ++i) moved = std::max(moved, std::abs(cur[i] - since[i]));
