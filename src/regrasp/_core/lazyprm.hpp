@@ -279,14 +279,20 @@ class LazyPRM {
     int levels = 0;
     while ((1 << levels) < n) ++levels;
     const int denom = 1 << levels;
+    std::vector<int> order;
+    order.reserve(n);
     for (int k = 0; k < denom; ++k) {
       int rev = 0;
       for (int bit = 0; bit < levels; ++bit)
         if (k & (1 << bit)) rev |= 1 << (levels - 1 - bit);
-      if (rev >= n) continue;
-      const double* from = rev == 0 ? a : &out[(size_t)(rev - 1) * nq];
-      const double* to = &out[(size_t)rev * nq];
-      if (!world->valid(to) || !world->edge_valid(from, to, settings.resolution_m, scratch_)) return false;
+      if (rev < n) order.push_back(rev);
+    }
+    // coarse to fine: every waypoint first, then the pieces between them
+    for (int i : order)
+      if (!world->valid(&out[(size_t)i * nq])) return false;
+    for (int i : order) {
+      const double* from = i == 0 ? a : &out[(size_t)(i - 1) * nq];
+      if (!world->edge_valid(from, &out[(size_t)i * nq], settings.resolution_m, scratch_)) return false;
     }
     return true;
   }
