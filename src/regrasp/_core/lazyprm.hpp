@@ -573,12 +573,18 @@ class LazyPRM {
     t.nodes.swap(keep);
   }
 
+  // (squared distances: the same vertex as with dist, without a square root per vertex)
   int nearest_in(const Tree& t, const double* q) const {
     int best = -1;
     double bd = std::numeric_limits<double>::infinity();
     for (int v : t.nodes) {
-      const double d = dist(vertex(v), q);
-      if (d < bd) { bd = d; best = v; }
+      const double* x = vertex(v);
+      double d2 = 0.0;
+      for (int i = 0; i < nq; ++i) {
+        const double d = x[i] - q[i];
+        d2 += d * d;
+      }
+      if (d2 < bd) { bd = d2; best = v; }
     }
     return best;
   }
