@@ -91,11 +91,12 @@ struct PlannerSettings {
   bool partial_extension = false;    // keep the free part of a blocked tree extension
   double batch_growth = 1.0;         // factor on the densification batch after each round
   int lazy_routes_per_round = 8;     // candidate roadmap routes validated per round
-  double escape_distance_m = 0.25;   // Cartesian escape from the query's ends (0: off)
+  double escape_distance_m = 0.6;    // Cartesian escape from the query's ends (0: off)
   double escape_step_m = 0.01;       // its step
   bool lazy_trees = true;            // tree edges are checked only when a route uses them
   double unknown_edge_factor = 1.5;  // search cost of an unchecked edge, per unit length
   double absorb_spacing = 0.3;       // a solved path enters the roadmap with a vertex this often (rad)
+  double local_fraction = 0.3;       // tree extensions from a random tree vertex toward a nearby sample
 };
 
 struct PlanStats {
@@ -106,6 +107,11 @@ struct PlanStats {
   int roadmap_edges = 0;
   int searches = 0;
   double time_s = 0.0;
+  // where the time went (s), for profiling: roadmap search, route validation, tree growth,
+  // escapes, roadmap densification, linking tree vertices into the roadmap
+  double t_search = 0.0, t_validate = 0.0, t_trees = 0.0, t_escape = 0.0, t_grow = 0.0, t_link = 0.0;
+  int tree_meets = 0;     // times the two trees met
+  int tree_nodes = 0;     // vertices in both trees at the end
 };
 
 enum PlanStatus : int { STATUS_SOLVED = 0, STATUS_TIMEOUT = 1, STATUS_INVALID_START = 2, STATUS_INVALID_GOAL = 3 };
@@ -137,6 +143,7 @@ class LazyPRM {
   struct EdgeData {
     int a, b;  // a < b
     char state = UNKNOWN;
+    int proven = -1;  // the query that validated it (or added it valid)
     std::vector<double> path;  // interior waypoints from a to b (constrained edges), flattened
   };
   std::vector<double> verts;     // flattened nq x N
@@ -144,6 +151,8 @@ class LazyPRM {
   std::vector<std::vector<Edge>> adj;
   std::vector<EdgeData> edges;
   std::vector<char> query_vertex;  // start/goal of the current query, dropped by clear_query
+  int query_no_ = 0;               // queries planned so far on this roadmap
+  std::vector<int> invalidated_;   // edges found invalid during the current query, in order
   std::mt19937_64 rng{0};
 
   int num_vertices() const { return (int)vstate.size(); }
@@ -258,6 +267,36 @@ class LazyPRM {
       for (int i = 0; i < nq; ++i) out.push_back(a[i] + (b[i] - a[i]) * k / n);
   }
 
+  // The straight segment a->b as path waypoints (densify), checked piece by piece exactly
+  // as a path is checked (each waypoint, and each piece at the check resolution), so that
+  // a path the planner returns passes check_path on the same states; pieces are visited in
+  // bisection (van der Corput) order so that a collision in the middle is found early.
+  // The endpoint a is the caller's to check.
+  bool free_segment(const double* a, const double* b, std::vector<double>& out) {
+    out.clear();
+    densify(a, b, out);
+    const int n = (int)out.size() / nq;
+    int levels = 0;
+    while ((1 << levels) < n) ++levels;
+    const int denom = 1 << levels;
+    std::vector<int> order;
+    order.reserve(n);
+    for (int k = 0; k < denom; ++k) {
+      int rev = 0;
+      for (int bit = 0; bit < levels; ++bit)
+        if (k & (1 << bit)) rev |= 1 << (levels - 1 - bit);
+      if (rev < n) order.push_back(rev);
+    }
+    // coarse to fine: every waypoint first, then the pieces between them
+    for (int i : order)
+      if (!world->valid(&out[(size_t)i * nq])) return false;
+    for (int i : order) {
+      const double* from = i == 0 ? a : &out[(size_t)(i - 1) * nq];
+      if (!world->edge_valid(from, &out[(size_t)i * nq], settings.resolution_m, scratch_)) return false;
+    }
+    return true;
+  }
+
   // Waypoints from a to b (excluding a, including b), each step <= max_step in every
   // joint, on the manifold and collision-checked. Returns false when the manifold path
   // strays, stalls or collides.
@@ -265,10 +304,8 @@ class LazyPRM {
     out.clear();
     std::vector<double> cur(a, a + nq), next(nq);
     if (constraint.dim() == 0) {
-      // straight segment, checked as one edge, densified for the max_step rule
-      if (!world->edge_valid(a, b, settings.resolution_m, scratch_)) return false;
-      densify(a, b, out);
-      return true;
+      // straight segment, densified for the max_step rule and checked as its pieces
+      return free_segment(a, b, out);
     }
     double remaining = dist(a, b);
     int guard = 0;
@@ -313,7 +350,8 @@ class LazyPRM {
   // ---------------------------------------------------------------- search
   std::vector<double> scratch_;
 
-  bool astar(int s, int g, std::vector<int>& route) {
+  bool astar(int s, int g, std::vector<int>& route, const std::chrono::steady_clock::time_point& deadline,
+             bool known_only = false) {
     const int n = num_vertices();
     std::vector<double> gcost(n, std::numeric_limits<double>::infinity());
     std::vector<int> parent(n, -1);
@@ -326,14 +364,17 @@ class LazyPRM {
     // from the cheapest route, which shortcutting then straightens)
     const double w = settings.unknown_edge_factor;
     open.emplace(w * dist(vertex(s), vertex(g)), s);
+    long long pops = 0;
     while (!open.empty()) {
       const int v = open.top().second;
       open.pop();
       if (closed[v]) continue;
       closed[v] = 1;
+      if ((++pops & 4095) == 0 && std::chrono::steady_clock::now() > deadline) return false;
       if (v == g) break;
       for (const Edge& e : adj[v]) {
         if (edges[e.id].state == INVALID || vstate[e.to] == INVALID) continue;
+        if (known_only && edges[e.id].state != VALID) continue;
         // unchecked edges cost more: reuse what earlier searches proved, try the rest after
         const double c = gcost[v] + e.cost * (edges[e.id].state == VALID ? 1.0 : settings.unknown_edge_factor);
         if (c < gcost[e.to]) {
@@ -378,9 +419,11 @@ class LazyPRM {
       const bool ok = steer(vertex(e.a), vertex(e.b), buf, deadline);
       if (!ok) {
         e.state = INVALID;
+        invalidated_.push_back(id);
         return false;
       }
       e.state = VALID;
+      e.proven = query_no_;
       e.path.assign(buf.begin(), buf.end() - nq);  // interior waypoints
     }
     return true;
@@ -419,9 +462,9 @@ class LazyPRM {
   }
 
   // Shortcut: replace the stretch between two random waypoints by a direct (manifold) path.
-  void shortcut(std::vector<double>& path, const std::chrono::steady_clock::time_point& deadline) {
+  void shortcut(std::vector<double>& path, int rounds, const std::chrono::steady_clock::time_point& deadline) {
     std::vector<double> buf;
-    for (int round = 0; round < settings.shortcut_rounds; ++round) {
+    for (int round = 0; round < rounds; ++round) {
       const int n = (int)path.size() / nq;
       if (n < 3 || std::chrono::steady_clock::now() > deadline) return;
       std::uniform_int_distribution<int> U(0, n - 1);
@@ -453,7 +496,14 @@ class LazyPRM {
   // edges are roadmap vertices and validated edges, so what one query grows the next reuses.
   struct Tree {
     std::vector<int> nodes;
-    std::unordered_map<int, int> parent;
+    std::vector<int> parent_of;  // by vertex id; -1: the root, or not in the tree
+    int tried = 0, grown = 0;    // extensions toward samples attempted / that added a vertex
+    size_t pruned_upto = 0;      // invalidated edges (LazyPRM::invalidated_) already pruned for
+    int parent(int v) const { return v < (int)parent_of.size() ? parent_of[v] : -1; }
+    void set_parent(int v, int p) {
+      if (v >= (int)parent_of.size()) parent_of.resize(v + 1, -1);
+      parent_of[v] = p;
+    }
   };
 
   int add_valid_edge(int a, int b, const std::vector<double>& interior_from_a) {
@@ -461,6 +511,7 @@ class LazyPRM {
     e.a = std::min(a, b);
     e.b = std::max(a, b);
     e.state = VALID;
+    e.proven = query_no_;
     if (a == e.a) {
       e.path = interior_from_a;
     } else {
@@ -496,17 +547,25 @@ class LazyPRM {
 
   // Drop from a tree every vertex whose way to the root crosses an edge found invalid
   // (the vertices stay in the roadmap). Parents always precede children in `nodes`.
+  // Only the edges invalidated since the tree was last pruned can cut it: when none of
+  // them is a tree edge, nothing is scanned.
   void prune(Tree& t) {
+    bool cut = false;
+    for (; t.pruned_upto < invalidated_.size(); ++t.pruned_upto) {
+      const EdgeData& e = edges[invalidated_[t.pruned_upto]];
+      cut |= t.parent(e.b) == e.a || t.parent(e.a) == e.b;
+    }
+    if (!cut) return;
     std::vector<int> keep;
-    std::unordered_map<int, char> dead;
+    keep.reserve(t.nodes.size());
+    std::vector<char> dead(num_vertices(), 0);
     for (size_t k = 0; k < t.nodes.size(); ++k) {
       const int v = t.nodes[k];
-      auto it = t.parent.find(v);
-      if (k == 0 || it == t.parent.end()) { keep.push_back(v); continue; }
-      const int p = it->second;
-      if (dead.count(p) || edge_state(p, v) == INVALID) {
+      const int p = t.parent(v);
+      if (k == 0 || p < 0) { keep.push_back(v); continue; }
+      if (dead[p] || edge_state(p, v) == INVALID) {
         dead[v] = 1;
-        t.parent.erase(it);
+        t.set_parent(v, -1);
       } else {
         keep.push_back(v);
       }
@@ -514,21 +573,28 @@ class LazyPRM {
     t.nodes.swap(keep);
   }
 
+  // (squared distances: the same vertex as with dist, without a square root per vertex)
   int nearest_in(const Tree& t, const double* q) const {
     int best = -1;
     double bd = std::numeric_limits<double>::infinity();
     for (int v : t.nodes) {
-      const double d = dist(vertex(v), q);
-      if (d < bd) { bd = d; best = v; }
+      const double* x = vertex(v);
+      double d2 = 0.0;
+      for (int i = 0; i < nq; ++i) {
+        const double d = x[i] - q[i];
+        d2 += d * d;
+      }
+      if (d2 < bd) { bd = d2; best = v; }
     }
     return best;
   }
 
   // One step from the tree's nearest vertex toward `target`; returns the new vertex, or
   // the vertex at `target` when reached (reached = true), or -1 when blocked.
-  int extend(Tree& t, const double* target, bool& reached, const std::chrono::steady_clock::time_point& deadline) {
+  int extend(Tree& t, const double* target, bool& reached, const std::chrono::steady_clock::time_point& deadline,
+             int from = -1) {
     reached = false;
-    const int near = nearest_in(t, target);
+    const int near = from >= 0 ? from : nearest_in(t, target);
     if (near < 0) return -1;
     const double range = constraint.dim() == 0 ? settings.tree_range : settings.tree_range_constrained;
     const double d = dist(vertex(near), target);
@@ -546,7 +612,7 @@ class LazyPRM {
       const int v = add_vertex(q.data(), VALID, false);
       add_lazy_edge(near, v);
       t.nodes.push_back(v);
-      t.parent[v] = near;
+      t.set_parent(v, near);
       return v;
     }
     std::vector<double> buf;
@@ -563,8 +629,8 @@ class LazyPRM {
         // the last state the walk found free (checked, and reached at the check resolution)
         for (int i = 0; i < nq; ++i) q[i] = vertex(near)[i] + frac * (q[i] - vertex(near)[i]);
       }
-      // [near, q] lies within the part just walked at the check resolution: no re-check
-      densify(vertex(near), q.data(), buf);
+      // the path's pieces are what a path check checks: check them as such
+      if (!free_segment(vertex(near), q.data(), buf)) return -1;
     } else {
       if (!world->valid(q.data())) return -1;
       if (!steer(vertex(near), q.data(), buf, deadline)) return -1;
@@ -573,29 +639,53 @@ class LazyPRM {
     buf.resize(buf.size() - nq);  // interior only
     add_valid_edge(near, v, buf);
     t.nodes.push_back(v);
-    t.parent[v] = near;
+    t.set_parent(v, near);
     return v;
   }
 
   // Grow both trees for `rounds` extensions; on meeting, fill `route` (s ... g).
   bool grow_trees(Tree& ta, Tree& tb, int s, int g, int rounds, const std::chrono::steady_clock::time_point& deadline,
-                  PlanStats& st, std::vector<int>& route) {
+                  PlanStats& st, std::vector<int>& route, double local_fraction) {
     std::vector<double> q;
     Tree* a = &ta;
     Tree* b = &tb;
+    std::uniform_real_distribution<double> U(0.0, 1.0);
+    std::normal_distribution<double> N(0.0, 1.0);
+    const double range = constraint.dim() == 0 ? settings.tree_range : settings.tree_range_constrained;
     for (int r = 0; r < rounds; ++r) {
       if ((r & 3) == 0 && std::chrono::steady_clock::now() > deadline) return false;
       ++st.samples;
-      if (!sample(q)) { ++st.projections_failed; std::swap(a, b); continue; }
+      // mostly toward a uniform sample from the tree's nearest vertex (Voronoi bias, which
+      // favours the tree's outer vertices); sometimes from a vertex drawn uniformly from the
+      // tree toward a Gaussian sample around it, so that a tree shut in a pocket (a
+      // pre-grasp in a shelf) keeps growing from inside it and feels its way out
+      int from = -1;
+      bool ok = true;
+      if (local_fraction > 0.0 && a->nodes.size() > 1 && U(rng) < local_fraction) {
+        std::uniform_int_distribution<size_t> pick(0, a->nodes.size() - 1);
+        from = a->nodes[pick(rng)];
+        const double sigma = range / std::sqrt((double)nq);
+        q.resize(nq);
+        for (int i = 0; i < nq; ++i)
+          q[i] = std::min(std::max(vertex(from)[i] + sigma * N(rng), lower[i]), upper[i]);
+        ok = project(q.data());
+      } else {
+        ok = sample(q);
+      }
+      if (!ok) { ++st.projections_failed; std::swap(a, b); continue; }
       bool reached = false;
-      const int v = extend(*a, q.data(), reached, deadline);
+      const int v = extend(*a, q.data(), reached, deadline, from);
+      ++a->tried;
       if (v >= 0) {
+        ++a->grown;
         // connect the other tree toward the new vertex as far as it goes
         bool met = false;
         int last = -1;
         for (int guard = 0; guard < 64; ++guard) {
           bool hit = false;
-          const int w = extend(*b, vertex(v), hit, deadline);
+          // after the first step the connection goes on from the vertex it just added
+          // (RRT-Connect's straight "connect"), without a nearest search over the tree
+          const int w = extend(*b, vertex(v), hit, deadline, last);
           if (w < 0) break;
           last = w;
           if (hit) { met = true; break; }
@@ -607,20 +697,29 @@ class LazyPRM {
           const int meet_s = (a == &ta) ? v : last;
           const int meet_g = (a == &ta) ? last : v;
           std::vector<int> left, right;
-          for (int x = meet_s; x != s; x = from_s.parent.at(x)) left.push_back(x);
+          for (int x = meet_s; x != s; x = from_s.parent(x)) left.push_back(x);
           left.push_back(s);
           std::reverse(left.begin(), left.end());
-          for (int x = meet_g; x != g; x = from_g.parent.at(x)) right.push_back(x);
+          for (int x = meet_g; x != g; x = from_g.parent(x)) right.push_back(x);
           right.push_back(g);
           // meet_s and meet_g are the same configuration: join them with a zero-length edge
           add_valid_edge(meet_s, meet_g, {});
           route = left;
           route.insert(route.end(), right.begin(), right.end());
-          return true;
+          ++st.tree_meets;
+          const auto tv = std::chrono::steady_clock::now();
+          const bool ok = validate(route, deadline);
+          st.t_validate += std::chrono::duration<double>(std::chrono::steady_clock::now() - tv).count();
+          if (ok) return true;
+          // a lazy edge on the way was blocked: drop what hangs below it and grow on
+          // (going back to the roadmap search after every such meeting costs more than it finds)
+          prune(ta);
+          prune(tb);
         }
       }
       std::swap(a, b);
     }
+    st.tree_nodes = (int)(ta.nodes.size() + tb.nodes.size());
     return false;
   }
 
@@ -628,49 +727,86 @@ class LazyPRM {
   // ---------------------------------------------------------------- escapes
   // A query end in a narrow pocket (a pre-grasp inside a shelf) is left most easily the
   // way the gripper came in. From `root`, move the grasp frame along a world direction in
-  // small Cartesian steps (damped least squares on the 6-D frame Jacobian, orientation
-  // held), on the manifold, collision-checked, and hang the states on `tree` as a chain.
+  // small Cartesian steps (damped least squares on the position and approach-axis rows of
+  // the frame Jacobian, joints at a limit held there, shorter steps near a singularity),
+  // on the manifold, collision-checked, and hang the states on `tree` as a chain.
   void escape(Tree& tree, int root, const Vec3& direction, const std::chrono::steady_clock::time_point& deadline) {
     if (ee_body < 0 || settings.escape_distance_m <= 0.0) return;
     std::vector<double> cur(vertex(root), vertex(root) + nq), next(nq), full(6 * nq), buf;
     std::vector<Tf> bodies;
+    std::vector<char> locked(nq);
     int last = root;
     std::vector<double> since(vertex(root), vertex(root) + nq);
     const int steps = (int)std::ceil(settings.escape_distance_m / settings.escape_step_m);
+    Eigen::Matrix<double, 5, Eigen::Dynamic> J(5, nq);
+    auto keep = [&]() {
+      if (buf.empty()) return;
+      // the edge's waypoints are the very steps that were checked (the last one is cur)
+      buf.resize(buf.size() - nq);
+      const int v = add_vertex(cur.data(), VALID, false);
+      add_valid_edge(last, v, buf);
+      buf.clear();
+      tree.nodes.push_back(v);
+      tree.set_parent(v, last);
+      last = v;
+      since = cur;
+    };
     for (int k = 0; k < steps; ++k) {
       if (std::chrono::steady_clock::now() > deadline) break;
       world->chain.forward(cur.data(), world->gripper, bodies);
       const Tf g = bodies[ee_body] * body_grasp;
       world->chain.point_jacobian(bodies, ee_body, g.p, full.data());
-      Eigen::Map<Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>> J(full.data(), 6, nq);
-      Eigen::Matrix<double, 6, 1> v;
+      // the task: the grasp frame's origin moves along `direction` while its approach axis
+      // (x) keeps its direction; the roll about that axis is free (5-D), so the arm keeps
+      // some redundancy for the joints that sit at their limits
+      const Vec3 e1 = g.R.col(1), e2 = g.R.col(2);
+      for (int i = 0; i < nq; ++i) {
+        for (int r = 0; r < 3; ++r) J(r, i) = full[r * nq + i];
+        const Vec3 w(full[3 * nq + i], full[4 * nq + i], full[5 * nq + i]);
+        J(3, i) = e1.dot(w);
+        J(4, i) = e2.dot(w);
+      }
+      Eigen::Matrix<double, 5, 1> v;
       v.head<3>() = direction * settings.escape_step_m;
-      v.tail<3>().setZero();
-      Eigen::Matrix<double, 6, 6> JJt = J * J.transpose();
-      JJt.diagonal().array() += 1e-4;
-      Eigen::VectorXd dq = J.transpose() * JJt.ldlt().solve(v);
-      for (int i = 0; i < nq; ++i) next[i] = cur[i] + dq(i);
+      v.tail<2>().setZero();
+      // damped least squares; a joint the step would push past a limit is held there and
+      // the step is solved again without it
+      std::fill(locked.begin(), locked.end(), 0);
+      Eigen::VectorXd dq(nq);
+      for (int pass = 0; pass <= nq; ++pass) {
+        Eigen::Matrix<double, 5, Eigen::Dynamic> Jl = J;
+        for (int i = 0; i < nq; ++i)
+          if (locked[i]) Jl.col(i).setZero();
+        Eigen::Matrix<double, 5, 5> JJt = Jl * Jl.transpose();
+        JJt.diagonal().array() += 1e-3;
+        dq = Jl.transpose() * JJt.ldlt().solve(v);
+        bool more = false;
+        for (int i = 0; i < nq; ++i) {
+          if (locked[i]) continue;
+          const double x = cur[i] + dq(i);
+          if (x < lower[i] || x > upper[i]) { locked[i] = 1; more = true; }
+        }
+        if (!more) break;
+      }
+      // near a singularity the joints would jump: take a shorter step instead
+      double biggest = 0.0;
+      for (int i = 0; i < nq; ++i) biggest = std::max(biggest, std::abs(dq(i)));
+      const double scale = biggest > 0.5 * settings.max_step ? 0.5 * settings.max_step / biggest : 1.0;
+      for (int i = 0; i < nq; ++i) next[i] = cur[i] + scale * dq(i);
+      if (!within_limits(next.data())) break;
       if (!project(next.data())) break;
       double worst = 0.0;
       for (int i = 0; i < nq; ++i) worst = std::max(worst, std::abs(next[i] - cur[i]));
       if (worst > settings.max_step) break;  // a singularity: the joints jump
       if (!world->valid(next.data()) || !world->edge_valid(cur.data(), next.data(), settings.resolution_m, scratch_)) break;
       cur = next;
-      // keep a tree vertex every max_step of joint motion, and at the end
+      buf.insert(buf.end(), cur.begin(), cur.end());
+      // keep a tree vertex every max_step of joint motion
       double moved = 0.0;
       for (int i = 0; i < nq; ++i) moved = std::max(moved, std::abs(cur[i] - since[i]));
-      if (moved >= 0.5 * settings.max_step || k == steps - 1) {
-        buf.clear();
-        densify(vertex(last), cur.data(), buf);
-        buf.resize(buf.size() - nq);
-        const int v = add_vertex(cur.data(), VALID, false);
-        add_valid_edge(last, v, buf);
-        tree.nodes.push_back(v);
-        tree.parent[v] = last;
-        last = v;
-        since = cur;
-      }
+      if (moved >= settings.max_step) keep();
     }
+    keep();  // and where the escape ended
   }
 
   void seed_escapes(Tree& tree, int root, const std::chrono::steady_clock::time_point& deadline) {
@@ -713,12 +849,31 @@ class LazyPRM {
   }
 
   // ---------------------------------------------------------------- query
+  // The roadmap vertex for a query's (valid) end: the vertex already at that configuration
+  // when an earlier query or path left one there (a repeated query then finds its proven
+  // route without a new, unchecked edge to it), else a new vertex linked to its neighbours.
+  int query_end(const double* q) {
+    const int n = num_vertices();
+    for (int i = 0; i < n; ++i) {
+      if (vstate[i] == INVALID || dist(vertex(i), q) > 1e-12) continue;
+      vstate[i] = VALID;
+      query_vertex[i] = 1;
+      connect(i);  // vertices added since it was linked
+      return i;
+    }
+    const int v = add_vertex(q, VALID, true);
+    connect(v);
+    return v;
+  }
+
   int plan(const double* start, const double* goal, double time_limit_s, unsigned long long seed,
            std::vector<double>& path, PlanStats& st) {
     const auto t0 = std::chrono::steady_clock::now();
     const auto deadline = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                    std::chrono::duration<double>(time_limit_s));
     const long long checks0 = world->checks;
+    ++query_no_;
+    invalidated_.clear();
     rng.seed(seed);
     path.clear();
     st = PlanStats{};
@@ -732,13 +887,11 @@ class LazyPRM {
     clear_query();
     if (!world->valid(start)) return finish(STATUS_INVALID_START);
     if (!world->valid(goal)) return finish(STATUS_INVALID_GOAL);
-    const int s = add_vertex(start, VALID, true);
-    connect(s);
-    const int g = add_vertex(goal, VALID, true);
-    connect(g);
+    const int s = query_end(start);
+    const int g = query_end(goal);
     // the direct connection is one more lazy edge: the search tries it first (it is the
     // shortest), and only once per pair of ends
-    bool linked_sg = false;
+    bool linked_sg = s == g;
     for (const Edge& e : adj[s]) linked_sg |= e.to == g;
     if (!linked_sg) add_lazy_edge(s, g);
     std::vector<int> route;
@@ -755,50 +908,119 @@ class LazyPRM {
         if (dist(&path[k * nq], &unique[unique.size() - nq]) > 1e-12)
           unique.insert(unique.end(), path.begin() + k * nq, path.begin() + (k + 1) * nq);
       path.swap(unique);
-      if (!route_was_known_) {  // a route proven earlier was shortcut and absorbed then
-        shortcut(path, deadline);
+      // the stretches proven by earlier queries were shortcut and absorbed then: shortcut
+      // in proportion to the part of the route this query added
+      double fresh = 0.0, total = 0.0;
+      for (size_t k = 0; k + 1 < r.size(); ++k) {
+        const int id = edge_between(r[k], r[k + 1]);
+        const double c = dist(vertex(r[k]), vertex(r[k + 1]));
+        total += c;
+        if (id >= 0 && edges[id].proven == query_no_) fresh += c;
+      }
+      if (!route_was_known_ && fresh > 0.0) {
+        const int rounds = (int)std::ceil(settings.shortcut_rounds * std::min(1.0, fresh / std::max(total, 1e-12)));
+        shortcut(path, rounds, deadline);
         absorb(path, s, g);
       }
     };
     double batch = settings.batch;
-    size_t linked_s = 0, linked_g = 0;  // tree vertices already linked into the roadmap
-    auto link_trees = [&]() {
-      for (; linked_s < ts.nodes.size(); ++linked_s) connect(ts.nodes[linked_s]);
-      for (; linked_g < tg.nodes.size(); ++linked_g) connect(tg.nodes[linked_g]);
+    std::vector<char> linked;  // tree vertices already linked into the roadmap
+    auto link_trees = [&](bool solved) {
+      // once solved, linking is for the next query: it may take a tenth of this one's time
+      auto until = deadline;
+      if (solved) {
+        const auto now = std::chrono::steady_clock::now();
+        until = std::min(deadline, now + (now - t0) / 10);
+      }
+      // each link is a scan of the whole roadmap: between rounds, a big tree is linked
+      // through an even sample of its new vertices (the others stay reachable along
+      // their tree edges), about as many as the densification adds
+      linked.resize(num_vertices(), 0);
+      std::vector<int> fresh;
+      for (const Tree* t : {&ts, &tg})
+        for (int v : t->nodes)
+          if (!linked[v]) fresh.push_back(v);
+      const size_t cap = solved ? fresh.size() : (size_t)std::max(4.0 * batch, 256.0);
+      const double stride = fresh.size() > cap ? (double)fresh.size() / cap : 1.0;
+      int n = 0;
+      for (double x = 0.0; x < (double)fresh.size(); x += stride) {
+        const int v = fresh[(size_t)x];
+        if ((++n & 15) == 0 && std::chrono::steady_clock::now() > until) return;
+        linked[v] = 1;
+        connect(v);
+      }
+      for (int v : fresh) linked[v] = 1;  // the rest are not linked later either
     };
-    while (std::chrono::steady_clock::now() < deadline) {
+    int tree_rounds = settings.tree_rounds;
+    int tree_round = 0;
+    using clk = std::chrono::steady_clock;
+    auto lap = [](clk::time_point& since, double& acc) {
+      const auto now = clk::now();
+      acc += std::chrono::duration<double>(now - since).count();
+      since = now;
+    };
+    {
+      // a route made only of edges proven by earlier queries (a repeated query, or ends an
+      // earlier path passed through) is taken as it is: the weighted search below, which
+      // also tries unchecked edges, could prefer a shorter unchecked route and pay for it
+      auto tp = clk::now();
+      ++st.searches;
+      const bool found = astar(s, g, route, deadline, true);
+      lap(tp, st.t_search);
+      if (found && validate(route, deadline)) {
+        emit(route);
+        return finish(STATUS_SOLVED);
+      }
+    }
+    while (clk::now() < deadline) {
+      auto tp = clk::now();
       // 1. the roadmap (what earlier queries left), searched lazily: a bounded number of
       //    candidate routes per round, so invalid lazy edges cannot eat the whole budget
       for (int tries = 0; tries < settings.lazy_routes_per_round; ++tries) {
-        if (std::chrono::steady_clock::now() > deadline) break;
+        if (clk::now() > deadline) break;
         ++st.searches;
-        if (!astar(s, g, route)) break;
-        if (validate(route, deadline)) {
+        const bool found = astar(s, g, route, deadline);
+        lap(tp, st.t_search);
+        if (!found) break;
+        const bool ok = validate(route, deadline);
+        lap(tp, st.t_validate);
+        if (ok) {
           emit(route);
-          link_trees();
+          link_trees(true);
           return finish(STATUS_SOLVED);
         }
       }
       // 2. grow trees from both ends into the roadmap; where they meet, check the route
-      if (!escaped) {
-        seed_escapes(ts, s, deadline);
-        seed_escapes(tg, g, deadline);
+      // a first round of plain RRT-Connect answers the open queries; when it does not,
+      // an end may sit in a pocket: escapes out of it, and local growth from inside
+      // (from an end whose tree is boxed in: most of its extensions were blocked)
+      if (!escaped && tree_round > 0) {
+        if (2 * ts.grown < ts.tried) seed_escapes(ts, s, deadline);
+        if (2 * tg.grown < tg.tried) seed_escapes(tg, g, deadline);
         escaped = true;
+        lap(tp, st.t_escape);
       }
-      if (grow_trees(ts, tg, s, g, settings.tree_rounds, deadline, st, route)) {
-        if (validate(route, deadline)) {
-          route_was_known_ = false;  // a new route between the trees, even if checked as it grew
-          emit(route);
-          link_trees();  // for the next query on this manifold
-          return finish(STATUS_SOLVED);
-        }
-        prune(ts);
-        prune(tg);
-        continue;  // the roadmap search may route around the invalid edge
+      const double validated_before = st.t_validate;
+      const bool met = grow_trees(ts, tg, s, g, tree_rounds, deadline, st, route,
+                                  tree_round > 0 ? settings.local_fraction : 0.0);
+      ++tree_round;
+      // each round the roadmap did not answer, the trees get twice as many extensions
+      // before it is searched and densified again: its search and linking grow with its
+      // size, and a query the roadmap cannot answer is one for the trees
+      tree_rounds = std::min(2 * tree_rounds, 64 * settings.tree_rounds);
+      lap(tp, st.t_trees);
+      st.t_trees -= st.t_validate - validated_before;  // meetings validated in there count apart
+      if (met) {  // a validated route between the trees
+        route_was_known_ = false;  // a new route between the trees, even if checked as it grew
+        emit(route);
+        link_trees(true);  // for the next query on this manifold
+        return finish(STATUS_SOLVED);
       }
       // 3. densify the roadmap, and link the new tree vertices into it
       grow((int)batch, deadline, st);
-      link_trees();
+      lap(tp, st.t_grow);
+      link_trees(false);
+      lap(tp, st.t_link);
       batch = std::min(batch * settings.batch_growth, 4096.0);
     }
     return finish(STATUS_TIMEOUT);
