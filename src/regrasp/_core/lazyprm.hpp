@@ -519,6 +519,11 @@ class LazyPRM {
       for (int k = inner - 1; k >= 0; --k)
         e.path.insert(e.path.end(), interior_from_a.begin() + (size_t)k * nq, interior_from_a.begin() + (size_t)(k + 1) * nq);
     }
+    return push_edge(std::move(e), a, b);
+  }
+
+  // Stores an edge and lists it in both ends' adjacency, weighted by their distance.
+  int push_edge(EdgeData&& e, int a, int b) {
     edges.push_back(std::move(e));
     const int id = (int)edges.size() - 1;
     const double c = dist(vertex(a), vertex(b));
@@ -531,12 +536,7 @@ class LazyPRM {
     EdgeData e;
     e.a = std::min(a, b);
     e.b = std::max(a, b);
-    edges.push_back(std::move(e));
-    const int id = (int)edges.size() - 1;
-    const double c = dist(vertex(a), vertex(b));
-    adj[a].push_back(Edge{b, c, id});
-    adj[b].push_back(Edge{a, c, id});
-    return id;
+    return push_edge(std::move(e), a, b);
   }
 
   char edge_state(int a, int b) const {
