@@ -360,8 +360,8 @@ def check_array_case(ctx: ArrayContext, call: str, a: Any, b: Any, limit: Any = 
             if err > 1e-2 or np.any(q < robot.lower - 1e-9) or np.any(q > robot.upper + 1e-9):
                 return ["wrong-answer:solve_ik"]
     if call == "core_plan":
-        status, path, _ = out
-        if status == "solved":
+        path = out.path
+        if out.solved:
             steps = np.max(np.abs(np.diff(path, axis=0))) if len(path) > 1 else 0.0
             if steps > 0.05 + 1e-9 or not np.allclose(path[0], a) or not np.allclose(path[-1], b):
                 return ["wrong-answer:core_plan-path"]

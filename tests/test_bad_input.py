@@ -31,6 +31,7 @@ import regrasp
 from regrasp.robots import load_robot
 from regrasp.scene import Scene
 from regrasp.specs import Box, Part, RobotSpec
+from regrasp.trajectory import PathStatus
 
 SRC = Path(regrasp.__file__).resolve().parents[1]
 """Where the regrasp under test lives (`src/` or site-packages): the CLI child imports the same one."""
@@ -61,9 +62,9 @@ def test_a_huge_time_limit_is_a_long_limit_not_a_timeout(limit: float) -> None:
 
     prm.configure(**asdict(PlannerSettings()))
     q0, q1 = planner.scene.joint_vector(query.start), planner.scene.joint_vector(query.goal)
-    status, path, _ = prm.plan(q0, q1, limit, 0)
-    assert status == "solved"
-    assert check_path(planner.scene, path, checker=planner._fresh_checker()) == []
+    core = prm.plan(q0, q1, limit, 0)
+    assert core.status is PathStatus.SOLVED
+    assert check_path(planner.scene, core.path, checker=planner._fresh_checker()) == []
     result = planner.plan(query.start, query.goal, time_limit_s=limit, seed=0)
     assert result.solved
 

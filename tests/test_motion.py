@@ -200,8 +200,31 @@ def test_the_compiled_planner_checks_its_arguments() -> None:
     with pytest.raises(ValueError, match="user constraint needs"):
         prm.set_constraint(_lazyprm.USER, user=None)
     # an unchecked start in collision is reported by the core, not planned through
-    status, path, _ = prm.plan(q, q, 1.0, 0)
-    assert status == "solved" and len(path) >= 1
+    core = prm.plan(q, q, 1.0, 0)
+    assert core.status is PathStatus.SOLVED and core.solved and len(core.path) >= 1
+    assert core.stats.searches >= 1 and core.stats.roadmap_nodes >= 1
+
+
+def test_the_core_answers_a_typed_status_for_each_way_a_query_ends() -> None:
+    """The core's own end checks (a caller may skip them) answer INVALID_START / INVALID_GOAL
+    with an empty path, a solved query answers SOLVED with a path from start to goal, and
+    every answer carries its stats; no answer is a bare string."""
+    planner, query = _planner_for("unconstrained")
+    robot = planner.scene.robot
+    checker = planner._fresh_checker()
+    prm = _lazyprm.LazyPRM(checker.world, robot.lower, robot.upper)
+    q0, q1 = planner.scene.joint_vector(query.start), planner.scene.joint_vector(query.goal)
+    rng = np.random.default_rng(0)
+    bad = next(q for q in (rng.uniform(robot.lower, robot.upper) for _ in range(1000)) if not checker.is_valid(q))
+    for start, goal, status in ((bad, q1, PathStatus.INVALID_START), (q0, bad, PathStatus.INVALID_GOAL)):
+        core = prm.plan(start, goal, 5.0, 0)
+        assert core.status is status and not core.solved
+        assert core.path.shape == (0, robot.nq) and core.stats.searches == 0
+    core = prm.plan(q0, q1, 30.0, 0)
+    assert core.status is PathStatus.SOLVED and core.solved
+    np.testing.assert_allclose(core.path[[0, -1]], [q0, q1], atol=1e-9)
+    assert check_path(planner.scene, core.path, checker=checker) == []
+    assert core.stats.collision_checks > 0 and core.stats.planning_time_s > 0
 
 
 def test_cli_motion_writes_a_path_file(tmp_path: Path) -> None:

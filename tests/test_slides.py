@@ -78,8 +78,8 @@ def test_core_and_pinocchio_agree_on_the_support_rule_at_its_boundary(slack_m: f
         assert projected is None
         assert result.status is PathStatus.INVALID_START
         assert "unsupported" in (result.reason or "")
-        status, path, _ = prm.plan(start, goal, 2.0, 0)
-        assert status == "invalid_start" and len(path) == 0
+        core = prm.plan(start, goal, 2.0, 0)
+        assert core.status is PathStatus.INVALID_START and len(core.path) == 0
 
 
 def test_every_planned_slide_state_keeps_the_predicted_com_inside_the_support() -> None:

@@ -1,9 +1,11 @@
 """Typed boundary of the compiled core (regrasp._lazyprm)."""
 
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+from regrasp.trajectory import PathStatus
 
 ROBOT: int
 ENV: int
@@ -17,7 +19,6 @@ NONE: int
 SLIDE: int
 UPRIGHT: int
 USER: int
-STATUS: tuple[str, str, str, str]
 INT32_MAX: int
 UINT64_MAX: int
 MAX_TIME_LIMIT_S: float
@@ -64,10 +65,35 @@ class _UserConstraint(Protocol):
     def residual(self, q: np.ndarray) -> np.ndarray: ...
     def jacobian(self, q: np.ndarray) -> np.ndarray: ...
 
+class CoreStats:
+    """Counters of one core query and where its time went (s)."""
+    collision_checks: int
+    samples: int
+    projections_failed: int
+    roadmap_nodes: int
+    roadmap_edges: int
+    searches: int
+    tree_meets: int
+    tree_nodes: int
+    planning_time_s: float
+    t_search: float
+    t_validate: float
+    t_trees: float
+    t_escape: float
+    t_grow: float
+    t_link: float
+
+class CoreResult:
+    """What `LazyPRM.plan` answers; `path` is (N, nq), empty unless solved."""
+    status: PathStatus
+    path: np.ndarray
+    stats: CoreStats
+    @property
+    def solved(self) -> bool: ...
+
 class LazyPRM:
     lower: np.ndarray
     upper: np.ndarray
-    last_profile: dict[str, Any] | None
     def __init__(self, world: CollisionWorld, lower: ArrayLike, upper: ArrayLike) -> None: ...
     def configure(self, *, resolution_m: float, max_step: float, interp_step: float, stray_factor: float,
                   tolerance: float, max_newton: int, k_neighbors: int, max_edge: float, batch: int,
@@ -87,4 +113,4 @@ class LazyPRM:
     def residual(self, q: ArrayLike) -> float: ...
     def project(self, q: ArrayLike) -> np.ndarray | None: ...
     def plan(self, start: ArrayLike, goal: ArrayLike, time_limit_s: float,
-             seed: int) -> tuple[str, np.ndarray, dict[str, Any]]: ...
+             seed: int) -> CoreResult: ...

@@ -23,6 +23,7 @@ cimport numpy as cnp
 
 from regrasp.errors import IndexOutOfRangeError, InvalidArgumentError
 from regrasp.geometry import check_transform, real_array
+from regrasp.trajectory import PathStatus
 
 cnp.import_array()
 
@@ -410,6 +411,12 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
         double t_search, t_validate, t_trees, t_escape, t_grow, t_link
         int tree_meets, tree_nodes
 
+    ctypedef enum CorePathStatus "regrasp::PathStatus":
+        PATH_SOLVED "regrasp::PATH_SOLVED"
+        PATH_TIMEOUT "regrasp::PATH_TIMEOUT"
+        PATH_INVALID_START "regrasp::PATH_INVALID_START"
+        PATH_INVALID_GOAL "regrasp::PATH_INVALID_GOAL"
+
     cdef cppclass LazyPRMCore "regrasp::LazyPRM":
         LazyPRMCore(World* w, const double* lo, const double* hi)
         Constraint constraint
@@ -421,8 +428,8 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
         double residual(const double* q)
         cbool project(double* q)
         double support_slack_at(const double* q)
-        int plan(const double* start, const double* goal, double time_limit_s, unsigned long long seed,
-                 vector[double]& path, PlanStats& st) except +
+        CorePathStatus plan(const double* start, const double* goal, double time_limit_s, unsigned long long seed,
+                            vector[double]& path, PlanStats& st) except +
 
 cdef extern from *:
     """
@@ -445,7 +452,54 @@ cdef extern from *:
 
 
 NONE, SLIDE, UPRIGHT, USER = 0, 1, 2, 3
-STATUS = ("solved", "timeout", "invalid_start", "invalid_goal")
+
+_PATH_STATUS = {PATH_SOLVED: PathStatus.SOLVED, PATH_TIMEOUT: PathStatus.TIMEOUT,
+                PATH_INVALID_START: PathStatus.INVALID_START, PATH_INVALID_GOAL: PathStatus.INVALID_GOAL}
+"""The core's `regrasp::PathStatus`, member by member, as the library's `PathStatus`."""
+
+
+cdef class CoreStats:
+    """Counters of one core query, and where its time went (s), read from the core's PlanStats.
+
+    `planning_time_s` is the core's whole query; the `t_*` fields split it (roadmap search,
+    route validation, tree growth, escapes, roadmap densification, linking tree vertices),
+    for profiling. `tree_meets` counts the times the two trees met, `tree_nodes` their size.
+    """
+
+    cdef readonly long long collision_checks, samples, projections_failed
+    cdef readonly int roadmap_nodes, roadmap_edges, searches, tree_meets, tree_nodes
+    cdef readonly double planning_time_s, t_search, t_validate, t_trees, t_escape, t_grow, t_link
+
+    def __repr__(self):
+        return (f"CoreStats(collision_checks={self.collision_checks}, samples={self.samples}, "
+                f"roadmap_nodes={self.roadmap_nodes}, searches={self.searches}, "
+                f"planning_time_s={self.planning_time_s:.4f})")
+
+
+cdef CoreStats _core_stats(const PlanStats& st):
+    cdef CoreStats out = CoreStats.__new__(CoreStats)
+    out.collision_checks, out.samples, out.projections_failed = st.collision_checks, st.samples, st.projections_failed
+    out.roadmap_nodes, out.roadmap_edges, out.searches = st.roadmap_nodes, st.roadmap_edges, st.searches
+    out.tree_meets, out.tree_nodes, out.planning_time_s = st.tree_meets, st.tree_nodes, st.time_s
+    out.t_search, out.t_validate, out.t_trees = st.t_search, st.t_validate, st.t_trees
+    out.t_escape, out.t_grow, out.t_link = st.t_escape, st.t_grow, st.t_link
+    return out
+
+
+cdef class CoreResult:
+    """What `LazyPRM.plan` answers: a `PathStatus`, the path (N, nq) (empty unless solved) and
+    the query's `CoreStats`."""
+
+    cdef readonly object status
+    cdef readonly cnp.ndarray path
+    cdef readonly CoreStats stats
+
+    @property
+    def solved(self):
+        return self.status is PathStatus.SOLVED
+
+    def __repr__(self):
+        return f"CoreResult(status={self.status.value!r}, path=<{self.path.shape[0]} waypoints>, stats={self.stats!r})"
 
 
 cdef int _user_trampoline(void* ctx, const double* q, double* F, double* J) noexcept with gil:
@@ -548,7 +602,8 @@ def _support_rectangle(support):
 cdef class LazyPRM:
     """Constrained lazy PRM over one manifold; the roadmap persists across `plan` calls.
 
-    `clear()` drops the roadmap; `clear_query()` drops only the last start and goal.
+    `clear()` drops the roadmap; `clear_query()` turns the last query's start and goal into
+    ordinary roadmap vertices (each `plan` does so first).
     """
 
     cdef LazyPRMCore* core
@@ -556,7 +611,6 @@ cdef class LazyPRM:
     cdef int nq
     cdef object user  # keeps a user constraint alive while the core points at it
     cdef public object lower, upper
-    cdef public object last_profile  # where the last plan() spent its time (s), for profiling
 
     def __cinit__(self, CollisionWorld world, lower, upper):
         world._require()
@@ -706,8 +760,8 @@ cdef class LazyPRM:
             raise err
 
     def plan(self, start, goal, time_limit_s, seed):
-        """(status, path (N, nq), stats dict). Start and goal are checked by the caller
-        against limits and the manifold; here only shapes and finiteness. `seed` is an
+        """A `CoreResult`: status, path (N, nq) and stats. Start and goal are checked by the
+        caller against limits and the manifold; here only shapes and finiteness. `seed` is an
         integer in [0, 2^64); a time limit above `MAX_TIME_LIMIT_S` s (or infinite) is
         clamped to it."""
         cdef cnp.ndarray a = self._q(start, "start")
@@ -716,7 +770,7 @@ cdef class LazyPRM:
         cdef unsigned long long c_seed = _integer(seed, "seed", 0, UINT64_MAX)
         cdef vector[double] path
         cdef PlanStats st
-        cdef int status
+        cdef CorePathStatus status
         try:
             if self.user is None:
                 with nogil:
@@ -728,10 +782,8 @@ cdef class LazyPRM:
             raise InvalidArgumentError("settings", str(exc)) from None
         self._raise_user()
         n = path.size() // self.nq
-        out = np.array([path[i] for i in range(path.size())], dtype=np.float64).reshape(n, self.nq)
-        stats = dict(collision_checks=st.collision_checks, samples=st.samples,
-                     projections_failed=st.projections_failed, roadmap_nodes=st.roadmap_nodes,
-                     roadmap_edges=st.roadmap_edges, searches=st.searches, planning_time_s=st.time_s)
-        self.last_profile = dict(search=st.t_search, validate=st.t_validate, trees=st.t_trees, escape=st.t_escape,
-                                 grow=st.t_grow, link=st.t_link, tree_meets=st.tree_meets, tree_nodes=st.tree_nodes)
-        return STATUS[status], out, stats
+        cdef CoreResult out = CoreResult.__new__(CoreResult)
+        out.status = _PATH_STATUS[status]
+        out.path = np.array([path[i] for i in range(path.size())], dtype=np.float64).reshape(n, self.nq)
+        out.stats = _core_stats(st)
+        return out

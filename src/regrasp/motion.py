@@ -322,23 +322,23 @@ class MotionPlanner:
         remaining = time_limit_s - setup - (time.perf_counter() - t0)
         if remaining <= 0:
             return self._early(PathStatus.TIMEOUT, "time limit reached before planning", t0)
-        status, path, stats = manifold.prm.plan(q0, q1, remaining, int(seed))
+        core = manifold.prm.plan(q0, q1, remaining, int(seed))
         manifold.queries += 1
-        result_status = PathStatus(status)
+        stats = core.stats
         reason = None
-        if result_status is PathStatus.TIMEOUT:
-            reason = f"no path found within {time_limit_s:g} s ({stats['roadmap_nodes']} roadmap nodes)"
-        elif result_status is not PathStatus.SOLVED:
-            reason = f"{status} (collision)"
-        log.debug("motion query on manifold %s: %s in %.3f s, %d nodes%s", key[0][0], status, stats["planning_time_s"],
-                  stats["roadmap_nodes"], " (roadmap reused)" if reused else "")
+        if core.status is PathStatus.TIMEOUT:
+            reason = f"no path found within {time_limit_s:g} s ({stats.roadmap_nodes} roadmap nodes)"
+        elif core.status is not PathStatus.SOLVED:
+            reason = f"{core.status.value} (collision)"
+        log.debug("motion query on manifold %s: %s in %.3f s, %d nodes%s", key[0][0], core.status.value,
+                  stats.planning_time_s, stats.roadmap_nodes, " (roadmap reused)" if reused else "")
         return MotionResult(
-            status=result_status, path=path if result_status is PathStatus.SOLVED else np.zeros((0, robot.nq)),
+            status=core.status, path=core.path if core.solved else np.zeros((0, robot.nq)),
             stats=MotionStats(planning_time_s=time.perf_counter() - t0, setup_time_s=setup,
-                              collision_checks=stats["collision_checks"],
-                              roadmap_nodes=stats["roadmap_nodes"], roadmap_edges=stats["roadmap_edges"],
-                              samples=stats["samples"], projections_failed=stats["projections_failed"],
-                              searches=stats["searches"], roadmap_reused=reused and manifold.queries > 1),
+                              collision_checks=stats.collision_checks,
+                              roadmap_nodes=stats.roadmap_nodes, roadmap_edges=stats.roadmap_edges,
+                              samples=stats.samples, projections_failed=stats.projections_failed,
+                              searches=stats.searches, roadmap_reused=reused and manifold.queries > 1),
             reason=reason)
 
     def _closed_on(self, held: ObjectSpec, grasp: Transform) -> float:

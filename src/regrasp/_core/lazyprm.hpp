@@ -151,7 +151,9 @@ struct PlanStats {
   int tree_nodes = 0;     // vertices in both trees at the end
 };
 
-enum PlanStatus : int { STATUS_SOLVED = 0, STATUS_TIMEOUT = 1, STATUS_INVALID_START = 2, STATUS_INVALID_GOAL = 3 };
+// How one query ended: mirrored by regrasp.trajectory.PathStatus, which the binding maps
+// each value to (and which plan files spell as "solved", "timeout", ...).
+enum PathStatus : int { PATH_SOLVED = 0, PATH_TIMEOUT = 1, PATH_INVALID_START = 2, PATH_INVALID_GOAL = 3 };
 
 class LazyPRM {
  public:
@@ -945,8 +947,8 @@ class LazyPRM {
     return t0 + std::min(wanted, room);
   }
 
-  int plan(const double* start, const double* goal, double time_limit_s, unsigned long long seed,
-           std::vector<double>& path, PlanStats& st) {
+  PathStatus plan(const double* start, const double* goal, double time_limit_s, unsigned long long seed,
+                  std::vector<double>& path, PlanStats& st) {
     const auto t0 = std::chrono::steady_clock::now();
     const auto deadline = deadline_after(t0, time_limit_s);
     const long long checks0 = world->checks;
@@ -955,7 +957,7 @@ class LazyPRM {
     rng.seed(seed);
     path.clear();
     st = PlanStats{};
-    auto finish = [&](int status) {
+    auto finish = [&](PathStatus status) {
       st.collision_checks = world->checks - checks0;
       st.roadmap_nodes = num_vertices();
       st.roadmap_edges = (int)edges.size();
@@ -963,8 +965,8 @@ class LazyPRM {
       return status;
     };
     clear_query();
-    if (!world->valid(start) || !supported_at(start)) return finish(STATUS_INVALID_START);
-    if (!world->valid(goal) || !supported_at(goal)) return finish(STATUS_INVALID_GOAL);
+    if (!world->valid(start) || !supported_at(start)) return finish(PATH_INVALID_START);
+    if (!world->valid(goal) || !supported_at(goal)) return finish(PATH_INVALID_GOAL);
     const int s = query_end(start);
     const int g = query_end(goal);
     // the direct connection is one more lazy edge: the search tries it first (it is the
@@ -1047,7 +1049,7 @@ class LazyPRM {
       lap(tp, st.t_search);
       if (found && validate(route, deadline)) {
         emit(route);
-        return finish(STATUS_SOLVED);
+        return finish(PATH_SOLVED);
       }
     }
     while (clk::now() < deadline) {
@@ -1065,7 +1067,7 @@ class LazyPRM {
         if (ok) {
           emit(route);
           link_trees(true);
-          return finish(STATUS_SOLVED);
+          return finish(PATH_SOLVED);
         }
       }
       // 2. grow trees from both ends into the roadmap; where they meet, check the route
@@ -1092,7 +1094,7 @@ class LazyPRM {
         route_was_known_ = false;  // a new route between the trees, even if checked as it grew
         emit(route);
         link_trees(true);  // for the next query on this manifold
-        return finish(STATUS_SOLVED);
+        return finish(PATH_SOLVED);
       }
       // 3. densify the roadmap, and link the new tree vertices into it
       grow((int)batch, deadline, st);
@@ -1101,7 +1103,7 @@ class LazyPRM {
       lap(tp, st.t_link);
       batch = std::min(batch * settings.batch_growth, 4096.0);
     }
-    return finish(STATUS_TIMEOUT);
+    return finish(PATH_TIMEOUT);
   }
 };
 
