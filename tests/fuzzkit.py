@@ -23,7 +23,7 @@ import os
 import subprocess
 import sys
 import textwrap
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -205,8 +205,7 @@ class ArrayContext:
         checker.place_object(pose)
         bare = CollisionChecker(scene.robot, scene.table, scene.obstacles)
         reference = ReferenceChecker(scene.robot, scene.table, scene.obstacles)
-        prm = _lazyprm.LazyPRM(bare.world, scene.robot.lower, scene.robot.upper)
-        prm.configure(**asdict(PlannerSettings()))
+        prm = _lazyprm.LazyPRM(bare.world, scene.robot.lower, scene.robot.upper, PlannerSettings())
         return cls(scene=scene, checker=checker, bare=bare, reference=reference, data=scene.make_data(), lazyprm=prm)
 
 

@@ -57,10 +57,7 @@ def test_a_huge_time_limit_is_a_long_limit_not_a_timeout(limit: float) -> None:
     query = load_query(shared_path("queries", "peer", "unconstrained.json"))
     world = planner._fresh_checker().world
     robot = planner.scene.robot
-    prm = _lazyprm.LazyPRM(world, robot.lower, robot.upper)
-    from dataclasses import asdict  # noqa: PLC0415
-
-    prm.configure(**asdict(PlannerSettings()))
+    prm = _lazyprm.LazyPRM(world, robot.lower, robot.upper, PlannerSettings())
     q0, q1 = planner.scene.joint_vector(query.start), planner.scene.joint_vector(query.goal)
     core = prm.plan(q0, q1, limit, 0)
     assert core.status is PathStatus.SOLVED
@@ -85,13 +82,17 @@ def test_planner_settings_out_of_the_cores_range_are_refused(field: str, value: 
 def test_the_core_refuses_settings_the_python_side_would() -> None:
     planner = MotionPlanner(Scene.from_query(load_query(shared_path("queries", "peer", "unconstrained.json"))))
     robot = planner.scene.robot
-    prm = _lazyprm.LazyPRM(planner._fresh_checker().world, robot.lower, robot.upper)
     from dataclasses import asdict  # noqa: PLC0415
+    from types import SimpleNamespace  # noqa: PLC0415
 
     for field, value in (("max_step", 1e-12), ("batch", 2**31), ("k_neighbors", 2**63)):
-        values = asdict(PlannerSettings()) | {field: value}
-        with pytest.raises(InvalidArgumentError, match=field):
-            prm.configure(**values)
+        values = SimpleNamespace(**asdict(PlannerSettings()) | {field: value})
+        with pytest.raises(InvalidArgumentError, match=field) as info:
+            _lazyprm.LazyPRM(planner._fresh_checker().world, robot.lower, robot.upper, values)
+        assert info.value.name == field
+    incomplete = SimpleNamespace(**{k: v for k, v in asdict(PlannerSettings()).items() if k != "batch"})
+    with pytest.raises(InvalidArgumentError, match="batch"):
+        _lazyprm.LazyPRM(planner._fresh_checker().world, robot.lower, robot.upper, incomplete)
 
 
 @pytest.fixture(scope="module")
@@ -114,8 +115,10 @@ COMPLEX_CALLS: list[tuple[str, Callable[[Scene, np.ndarray], Any]]] = [
     ("place_object", lambda s, q: _checker(s).place_object(np.eye(4) + 1e-3j)),
     ("attach_object", lambda s, q: _checker(s).attach_object(np.eye(4) + 1e-3j)),
     ("frame_pose", lambda s, q: frame_pose(s.robot, s.make_data(), q)),
-    ("core plan", lambda s, q: _lazyprm.LazyPRM(_checker(s).world, s.robot.lower, s.robot.upper).plan(q, q.real, 1.0, 0)),
-    ("core lower", lambda s, q: _lazyprm.LazyPRM(_checker(s).world, s.robot.lower + 0j, s.robot.upper)),
+    ("core plan", lambda s, q: _lazyprm.LazyPRM(_checker(s).world, s.robot.lower, s.robot.upper,
+                                                               PlannerSettings()).plan(q, q.real, 1.0, 0)),
+    ("core lower", lambda s, q: _lazyprm.LazyPRM(_checker(s).world, s.robot.lower + 0j, s.robot.upper,
+                                                                PlannerSettings())),
 ]
 
 
@@ -179,7 +182,8 @@ def test_seeds_outside_64_bits_are_refused_by_name(query_scene: Scene, seed: Any
     planner = MotionPlanner(query_scene)
     with pytest.raises(InvalidArgumentError, match="^seed: "):
         planner.plan(query_scene.q_init, query_scene.q_init, seed=seed)
-    prm = _lazyprm.LazyPRM(_checker(query_scene).world, query_scene.robot.lower, query_scene.robot.upper)
+    prm = _lazyprm.LazyPRM(_checker(query_scene).world, query_scene.robot.lower, query_scene.robot.upper,
+                           PlannerSettings())
     with pytest.raises(InvalidArgumentError, match="^seed: "):
         prm.plan(query_scene.q_init, query_scene.q_init, 1.0, seed)
     assert planner.plan(query_scene.q_init, query_scene.q_init, seed=2**64 - 1, time_limit_s=5).solved

@@ -109,10 +109,9 @@ def test_the_compiled_planner_rejects_a_bad_local_fraction() -> None:
     query = load_query(PEER / "unconstrained.json")
     planner = MotionPlanner(Scene.from_query(query))
     robot = planner.scene.robot
-    prm = _lazyprm.LazyPRM(planner._fresh_checker().world, robot.lower, robot.upper)
     from dataclasses import asdict
+    from types import SimpleNamespace
 
-    values = asdict(PlannerSettings())
-    values["local_fraction"] = -0.1
+    values = SimpleNamespace(**asdict(PlannerSettings()) | {"local_fraction": -0.1})
     with pytest.raises(ValueError, match="local_fraction"):
-        prm.configure(**values)
+        _lazyprm.LazyPRM(planner._fresh_checker().world, robot.lower, robot.upper, values)

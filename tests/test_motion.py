@@ -4,6 +4,7 @@ Cython boundary."""
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -180,10 +181,10 @@ def test_the_compiled_planner_checks_its_arguments() -> None:
     world = planner._fresh_checker().world
     robot = planner.scene.robot
     with pytest.raises(ValueError, match="lower: expected 8"):
-        _lazyprm.LazyPRM(world, robot.lower[:3], robot.upper)
+        _lazyprm.LazyPRM(world, robot.lower[:3], robot.upper, PlannerSettings())
     with pytest.raises(ValueError, match="lower: must be <= upper"):
-        _lazyprm.LazyPRM(world, robot.upper, robot.lower)
-    prm = _lazyprm.LazyPRM(world, robot.lower, robot.upper)
+        _lazyprm.LazyPRM(world, robot.upper, robot.lower, PlannerSettings())
+    prm = _lazyprm.LazyPRM(world, robot.lower, robot.upper, PlannerSettings())
     q = planner.scene.joint_vector(query.start)
     with pytest.raises(ValueError, match="NaN"):
         prm.plan(np.full(8, np.nan), q, 1.0, 0)
@@ -191,7 +192,7 @@ def test_the_compiled_planner_checks_its_arguments() -> None:
         prm.plan(q[:4], q, 1.0, 0)
     with pytest.raises(ValueError, match="time_limit_s"):
         prm.plan(q, q, 0.0, 0)
-    with pytest.raises(ValueError, match="constraint kind"):
+    with pytest.raises(InvalidArgumentError, match="^kind: "):
         prm.set_constraint(9)
     with pytest.raises(IndexError, match="body"):
         prm.set_constraint(_lazyprm.SLIDE, body=999, T_body_object=np.eye(4))
@@ -205,6 +206,22 @@ def test_the_compiled_planner_checks_its_arguments() -> None:
     assert core.stats.searches >= 1 and core.stats.roadmap_nodes >= 1
 
 
+def test_the_core_plans_with_exactly_the_settings_it_is_given() -> None:
+    """`PlannerSettings` is the one definition of the defaults: the core has none of its own
+    and receives every field, as given, in one struct (read back here)."""
+    planner, _ = _planner_for("unconstrained")
+    robot = planner.scene.robot
+    world = planner._fresh_checker().world
+    for settings in (PlannerSettings(), PlannerSettings(shortcut_rounds=3, unknown_edge_factor=1.5, local_fraction=0.0)):
+        prm = _lazyprm.LazyPRM(world, robot.lower, robot.upper, settings)
+        assert prm.settings == pytest.approx(asdict(settings)) and set(prm.settings) == set(asdict(settings))
+    with pytest.raises(TypeError):
+        _lazyprm.LazyPRM(world, robot.lower, robot.upper)  # type: ignore[call-arg]
+    planner.plan(planner.scene.q_init, planner.scene.q_init, time_limit_s=5.0, seed=0)
+    (manifold,) = planner._manifolds.values()
+    assert manifold.prm.settings == pytest.approx(asdict(planner.settings))
+
+
 def test_the_core_answers_a_typed_status_for_each_way_a_query_ends() -> None:
     """The core's own end checks (a caller may skip them) answer INVALID_START / INVALID_GOAL
     with an empty path, a solved query answers SOLVED with a path from start to goal, and
@@ -212,7 +229,7 @@ def test_the_core_answers_a_typed_status_for_each_way_a_query_ends() -> None:
     planner, query = _planner_for("unconstrained")
     robot = planner.scene.robot
     checker = planner._fresh_checker()
-    prm = _lazyprm.LazyPRM(checker.world, robot.lower, robot.upper)
+    prm = _lazyprm.LazyPRM(checker.world, robot.lower, robot.upper, PlannerSettings())
     q0, q1 = planner.scene.joint_vector(query.start), planner.scene.joint_vector(query.goal)
     rng = np.random.default_rng(0)
     bad = next(q for q in (rng.uniform(robot.lower, robot.upper) for _ in range(1000)) if not checker.is_valid(q))

@@ -11,6 +11,7 @@ import pytest
 from conftest import shared_path
 from regrasp import _lazyprm
 from regrasp.analysis import AnalysisSettings
+from regrasp.errors import IndexOutOfRangeError, InvalidArgumentError
 from regrasp.check import VIOLATION_CODES, check_plan
 from regrasp.collision import Situation
 from regrasp.foliation.constraints import ConstraintKind, ManifoldConstraint, SupportRegion, object_pose
@@ -112,22 +113,28 @@ def test_set_constraint_checks_every_argument_before_changing_anything() -> None
     nodes, slack, residual = prm.roadmap_nodes, prm.support_slack(start), prm.residual(goal)
     assert result.solved and nodes > 0
     T = np.eye(4)
-    bad_calls = [
-        (IndexError, dict(kind=_lazyprm.UPRIGHT, body=999, T_body_object=T)),
-        (ValueError, dict(kind=_lazyprm.SLIDE, body=1, T_body_object=np.eye(3))),
-        (ValueError, dict(kind=_lazyprm.SLIDE, body=1, T_body_object=T, z0=math.nan)),
-        (ValueError, dict(kind=_lazyprm.SLIDE, body=1, T_body_object=T, up_in_object=(0, 0, 0))),
-        (ValueError, dict(kind=_lazyprm.SLIDE, body=1, T_body_object=T, support=((0, 0), (0, 0), (1, 0), (1, 1)))),
-        (ValueError, dict(kind=_lazyprm.SLIDE, body=1, T_body_object=T, support=((0, 0, 0), (0, 0), (2, 0), (1, 1)))),
-        (ValueError, dict(kind=_lazyprm.SLIDE, body=1, T_body_object=T, support=((0, 0, 0), (0, 0), (1, 0), (0, 1)))),
-        (ValueError, dict(kind=_lazyprm.UPRIGHT, body=1, T_body_object=T, support=((0, 0, 0), (0, 0), (1, 0), (1, 1)))),
-        (ValueError, dict(kind=_lazyprm.USER, user=None)),
-        (ValueError, dict(kind=7)),
+    bad_calls = [  # (the library error, the argument it names, the call)
+        (IndexOutOfRangeError, "body", dict(kind=_lazyprm.UPRIGHT, body=999, T_body_object=T)),
+        (InvalidArgumentError, "T_body_object", dict(kind=_lazyprm.SLIDE, body=1, T_body_object=np.eye(3))),
+        (InvalidArgumentError, "z0", dict(kind=_lazyprm.SLIDE, body=1, T_body_object=T, z0=math.nan)),
+        (InvalidArgumentError, "up_in_object", dict(kind=_lazyprm.SLIDE, body=1, T_body_object=T, up_in_object=(0, 0, 0))),
+        (InvalidArgumentError, "support com_in_object",
+         dict(kind=_lazyprm.SLIDE, body=1, T_body_object=T, support=((0, 0), (0, 0), (1, 0), (1, 1)))),
+        (InvalidArgumentError, "support axis",
+         dict(kind=_lazyprm.SLIDE, body=1, T_body_object=T, support=((0, 0, 0), (0, 0), (2, 0), (1, 1)))),
+        (InvalidArgumentError, "support half sizes",
+         dict(kind=_lazyprm.SLIDE, body=1, T_body_object=T, support=((0, 0, 0), (0, 0), (1, 0), (0, 1)))),
+        (InvalidArgumentError, "support",
+         dict(kind=_lazyprm.UPRIGHT, body=1, T_body_object=T, support=((0, 0, 0), (0, 0), (1, 0), (1, 1)))),
+        (InvalidArgumentError, "user", dict(kind=_lazyprm.USER, user=None)),
+        (InvalidArgumentError, "kind", dict(kind=7)),
+        (InvalidArgumentError, "kind", dict(kind=1.5)),
     ]
-    for error, kwargs in bad_calls:
+    for error, name, kwargs in bad_calls:
         kind = kwargs.pop("kind")
-        with pytest.raises(error):
+        with pytest.raises(error) as info:
             prm.set_constraint(kind, **kwargs)
+        assert info.value.name == name
         # nothing changed: same manifold, same support rule, same roadmap
         assert prm.roadmap_nodes == nodes
         assert prm.support_slack(start) == slack

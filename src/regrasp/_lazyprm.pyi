@@ -26,6 +26,7 @@ MAX_SEGMENT_STEPS: int
 SETTINGS: dict[str, tuple[str, float | None, float | None, bool]]
 
 def check_setting(name: str, value: object) -> int | float | bool: ...
+def check_settings(settings: object) -> dict[str, int | float | bool]: ...
 
 class CollisionWorld:
     gripper_value: float
@@ -94,13 +95,10 @@ class CoreResult:
 class LazyPRM:
     lower: np.ndarray
     upper: np.ndarray
-    def __init__(self, world: CollisionWorld, lower: ArrayLike, upper: ArrayLike) -> None: ...
-    def configure(self, *, resolution_m: float, max_step: float, interp_step: float, stray_factor: float,
-                  tolerance: float, max_newton: int, k_neighbors: int, max_edge: float, batch: int,
-                  shortcut_rounds: int, tree_range: float, tree_range_constrained: float, tree_rounds: int,
-                  min_extension: float, partial_extension: bool, batch_growth: float, lazy_routes_per_round: int,
-                  escape_distance_m: float, escape_step_m: float, lazy_trees: bool, unknown_edge_factor: float,
-                  absorb_spacing: float, local_fraction: float = 0.0) -> None: ...
+    def __init__(self, world: CollisionWorld, lower: ArrayLike, upper: ArrayLike, settings: object) -> None:
+        """`settings`: a `regrasp.motion.PlannerSettings` (every field of `SETTINGS`)."""
+    @property
+    def settings(self) -> dict[str, int | float | bool]: ...
     def set_constraint(self, kind: int, body: int = 0, T_body_object: ArrayLike | None = None, z0: float = 0.0,
                        up_in_object: ArrayLike = (0.0, 0.0, 1.0), user: _UserConstraint | None = None,
                        support: tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike] | None = None) -> None: ...

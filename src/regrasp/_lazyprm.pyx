@@ -375,7 +375,7 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
         cbool support
         double support_cx, support_cy, support_ax, support_ay, support_hx, support_hy
 
-    cdef cppclass PlannerSettings:
+    ctypedef struct PlannerSettings:
         double resolution_m
         double max_step
         double interp_step
@@ -418,7 +418,7 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
         PATH_INVALID_GOAL "regrasp::PATH_INVALID_GOAL"
 
     cdef cppclass LazyPRMCore "regrasp::LazyPRM":
-        LazyPRMCore(World* w, const double* lo, const double* hi)
+        LazyPRMCore(World* w, const double* lo, const double* hi, const PlannerSettings& s)
         Constraint constraint
         PlannerSettings settings
         int ee_body
@@ -556,7 +556,8 @@ SETTINGS = {
     "absorb_spacing": ("real", 1e-3, 1e3, False),
     "local_fraction": ("real", 0.0, 1.0, False),
 }
-"""Every planner setting and the range the core accepts. Integer caps keep the core's
+"""Every planner setting (a field of the core's `PlannerSettings`) and the range the core
+accepts; the defaults are `regrasp.motion.PlannerSettings`'s. Integer caps keep the core's
 `int` arithmetic from overflowing (tree rounds grow 64-fold, Newton loops count up to
 the cap); lower bounds on steps keep every per-edge step count within 2^24."""
 
@@ -575,27 +576,56 @@ def check_setting(str name, value):
     return _real(value, name, lo, hi, lo_open)
 
 
+def check_settings(settings):
+    """Every field of `SETTINGS`, read from the attributes of `settings` (a
+    `regrasp.motion.PlannerSettings`) and checked by `check_setting`, as a dict of the core's
+    types; `InvalidArgumentError` names a missing or out-of-range field."""
+    values = {}
+    for name in SETTINGS:
+        try:
+            value = getattr(settings, name)
+        except AttributeError:
+            raise InvalidArgumentError("settings", f"has no planner setting {name!r}",
+                                       value=type(settings).__name__) from None
+        values[name] = check_setting(name, value)
+    return values
+
+
+cdef PlannerSettings _core_settings(object settings, double joint_span) except *:
+    """The core's one settings struct from `settings`, every field checked (`check_settings`),
+    and `max_step` fine enough only as far as the widest joint range keeps an edge within
+    `MAX_SEGMENT_STEPS` waypoints."""
+    values = check_settings(settings)
+    if joint_span / values["max_step"] > MAX_SEGMENT_STEPS:
+        raise InvalidArgumentError("max_step", f"a joint range of {joint_span:g} needs more than "
+                                   f"{MAX_SEGMENT_STEPS} waypoints per edge at this step", value=values["max_step"])
+    cdef PlannerSettings out = values
+    return out
+
+
 def _support_rectangle(support):
-    """(com (3,) contiguous, centre, unit axis, half sizes) from `support`, or ValueError."""
+    """(com (3,) contiguous, centre, unit axis, half sizes) from `support`, or an
+    `InvalidArgumentError` naming the part of `support` that is wrong."""
     try:
         com_in_object, centre, axis, half = support
     except (TypeError, ValueError):
-        raise ValueError("support: expected (com_in_object, (cx, cy), (ax, ay), (hx, hy))") from None
-    com = np.ascontiguousarray(com_in_object, dtype=np.float64).ravel()
+        raise InvalidArgumentError("support", "expected (com_in_object, (cx, cy), (ax, ay), (hx, hy))",
+                                   value=support) from None
+    com = np.ascontiguousarray(real_array(com_in_object, "support com_in_object"), dtype=np.float64).ravel()
     if com.shape[0] != 3 or not np.all(np.isfinite(com)):
-        raise ValueError(f"support com_in_object: expected a finite 3-vector, got {com_in_object!r}")
+        raise InvalidArgumentError("support com_in_object", "expected a finite 3-vector", value=com_in_object)
     out = [com]
     for name, value in (("centre", centre), ("axis", axis), ("half sizes", half)):
-        v = np.asarray(value, dtype=np.float64).ravel()
+        v = np.asarray(real_array(value, f"support {name}"), dtype=np.float64).ravel()
         if v.shape[0] != 2 or not np.all(np.isfinite(v)):
-            raise ValueError(f"support {name}: expected two finite numbers, got {value!r}")
+            raise InvalidArgumentError(f"support {name}", "expected two finite numbers", value=value)
         out.append((float(v[0]), float(v[1])))
     ax, ay = out[2]
     if abs(math.hypot(ax, ay) - 1.0) > 1e-6:
-        raise ValueError(f"support axis: must be a unit vector, got ({ax}, {ay})")
+        raise InvalidArgumentError("support axis", "must be a unit vector (to 1e-6)", value=(ax, ay))
     hx, hy = out[3]
     if not (hx > 0 and hy > 0):
-        raise ValueError(f"support half sizes: must be positive (m), got ({hx}, {hy})")
+        raise InvalidArgumentError("support half sizes", "must be positive (m)", value=(hx, hy))
     return out
 
 
@@ -612,50 +642,26 @@ cdef class LazyPRM:
     cdef object user  # keeps a user constraint alive while the core points at it
     cdef public object lower, upper
 
-    def __cinit__(self, CollisionWorld world, lower, upper):
+    def __cinit__(self, CollisionWorld world, lower, upper, settings):
+        """`settings`: every planner setting, as the attributes of a
+        `regrasp.motion.PlannerSettings` (each checked against `SETTINGS`)."""
         world._require()
         cdef cnp.ndarray lo = _joints(lower, world.nq, "lower")
         cdef cnp.ndarray hi = _joints(upper, world.nq, "upper")
         if not np.all(lo <= hi):
             raise InvalidArgumentError("lower", "must be <= upper in every joint", value=lo.tolist())
+        cdef PlannerSettings s = _core_settings(settings, float(np.max(hi - lo)) if world.nq else 0.0)
         self.world = world
         self.nq = world.nq
         self.lower, self.upper = lo.copy(), hi.copy()
-        self.core = new LazyPRMCore(world.w, <double*>lo.data, <double*>hi.data)
+        self.core = new LazyPRMCore(world.w, <double*>lo.data, <double*>hi.data, s)
         self.user = None
 
     def __dealloc__(self):
         if self.core != NULL:
             del self.core
 
-    def configure(self, **settings):
-        """Set every planner setting, each checked against `SETTINGS` (the ranges the core
-        accepts; `regrasp.motion.PlannerSettings` checks the same table first)."""
-        unknown = sorted(set(settings) - set(SETTINGS))
-        if unknown:
-            raise InvalidArgumentError("settings", f"unknown planner setting(s) {unknown}")
-        missing = sorted(set(SETTINGS) - set(settings) - {"local_fraction"})
-        if missing:
-            raise InvalidArgumentError("settings", f"missing planner setting(s) {missing}")
-        v = {name: check_setting(name, value) for name, value in settings.items()}
-        v.setdefault("local_fraction", 0.0)
-        span = float(np.max(self.upper - self.lower)) if self.nq else 0.0
-        if span / v["max_step"] > MAX_SEGMENT_STEPS:
-            raise InvalidArgumentError("max_step", f"a joint range of {span:g} needs more than {MAX_SEGMENT_STEPS} "
-                                       f"waypoints per edge at this step", value=v["max_step"])
-        s = &self.core.settings
-        s.resolution_m, s.max_step, s.interp_step = v["resolution_m"], v["max_step"], v["interp_step"]
-        s.stray_factor, s.tolerance, s.max_newton = v["stray_factor"], v["tolerance"], v["max_newton"]
-        s.k_neighbors, s.max_edge, s.batch = v["k_neighbors"], v["max_edge"], v["batch"]
-        s.shortcut_rounds, s.tree_range = v["shortcut_rounds"], v["tree_range"]
-        s.tree_range_constrained, s.tree_rounds = v["tree_range_constrained"], v["tree_rounds"]
-        s.min_extension, s.partial_extension, s.batch_growth = v["min_extension"], v["partial_extension"], v["batch_growth"]
-        s.lazy_routes_per_round = v["lazy_routes_per_round"]
-        s.escape_distance_m, s.escape_step_m = v["escape_distance_m"], v["escape_step_m"]
-        s.lazy_trees, s.unknown_edge_factor = v["lazy_trees"], v["unknown_edge_factor"]
-        s.absorb_spacing, s.local_fraction = v["absorb_spacing"], v["local_fraction"]
-
-    def set_constraint(self, int kind, int body=0, T_body_object=None, double z0=0.0, up_in_object=(0.0, 0.0, 1.0),
+    def set_constraint(self, kind, body=0, T_body_object=None, z0=0.0, up_in_object=(0.0, 0.0, 1.0),
                        user=None, support=None):
         """Built-in constraint (NONE, SLIDE, UPRIGHT) on the object riding on `body`, or USER.
 
@@ -672,36 +678,36 @@ cdef class LazyPRM:
         cdef cnp.ndarray u = None
         cdef cnp.ndarray com = None
         cdef Constraint* c
-        if kind not in (NONE, SLIDE, UPRIGHT, USER):
-            raise ValueError(f"constraint kind must be 0..3, got {kind}")
+        cdef int c_kind = _integer(kind, "kind", NONE, USER)
+        cdef int c_body = 0
+        cdef double c_z0 = 0.0
         rect = None
-        if kind in (SLIDE, UPRIGHT):
-            if body < 0 or body >= self.world.w.num_bodies():
-                raise IndexError(f"body {body} out of range")
+        if c_kind in (SLIDE, UPRIGHT):
+            c_body = _index(body, "body", self.world.w.num_bodies())
             T = _matrix(T_body_object, "T_body_object")
-            u = np.ascontiguousarray(up_in_object, dtype=np.float64).ravel()
+            u = np.ascontiguousarray(real_array(up_in_object, "up_in_object"), dtype=np.float64).ravel()
             if u.shape[0] != 3 or not np.all(np.isfinite(u)) or np.linalg.norm(u) < 1e-9:
-                raise ValueError("up_in_object: expected a finite non-zero 3-vector")
-            if not np.isfinite(z0):
-                raise ValueError("z0 must be finite")
-        elif kind == USER:
+                raise InvalidArgumentError("up_in_object", "expected a finite non-zero 3-vector", value=up_in_object)
+            c_z0 = _real(z0, "z0")
+        elif c_kind == USER:
             if user is None or int(user.nq) != self.nq or int(user.dim) < 1 or int(user.dim) >= self.nq:
-                raise ValueError(f"user constraint needs nq == {self.nq} and 1 <= dim < nq")
+                raise InvalidArgumentError("user", f"a user constraint needs nq == {self.nq} and 1 <= dim < nq",
+                                           value=None if user is None else (user.nq, user.dim))
         if support is not None:
-            if kind != SLIDE:
-                raise ValueError(f"support applies to the SLIDE constraint only, got kind {kind}")
+            if c_kind != SLIDE:
+                raise InvalidArgumentError("support", "applies to the SLIDE constraint only", value=f"kind {c_kind}")
             rect = _support_rectangle(support)
             com = rect[0]
         # every argument is good: now change the constraint
         self.core.clear()
-        self.core.constraint.type = kind
+        self.core.constraint.type = c_kind
         self.core.constraint.support = False
         self.user = None
-        if kind in (SLIDE, UPRIGHT):
-            self.core.constraint.body = body
-            self.core.constraint.z0 = z0
+        if c_kind in (SLIDE, UPRIGHT):
+            self.core.constraint.body = c_body
+            self.core.constraint.z0 = c_z0
             regrasp_set_constraint_frame(self.core.constraint, <double*>T.data, <double*>u.data)
-        elif kind == USER:
+        elif c_kind == USER:
             user.error = None
             self.user = user
             self.core.constraint.user_dim = int(user.dim)
@@ -736,6 +742,11 @@ cdef class LazyPRM:
     property roadmap_nodes:
         def __get__(self):
             return self.core.num_vertices()
+
+    property settings:
+        """The settings the core plans with, read back from its struct (a dict by field)."""
+        def __get__(self):
+            return self.core.settings
 
     cdef cnp.ndarray _q(self, object q, str name):
         return _joints(q, self.nq, name)

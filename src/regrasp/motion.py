@@ -39,7 +39,8 @@ MAX_JOINT_STEP = 0.05        # rad or m between waypoints, in every joint
 
 @dataclass(frozen=True, kw_only=True)
 class PlannerSettings:
-    """LazyPRM settings.
+    """LazyPRM settings: the one definition of their defaults. The compiled core has none of
+    its own; it receives these, every field, in one struct.
 
     resolution_m: largest motion of any robot or held-object point between two checked
         states of an edge, in metres.
@@ -110,9 +111,9 @@ class PlannerSettings:
         # one table of ranges, the core's (`_lazyprm.SETTINGS`): integers that fit its C
         # ints without overflow, and step lower bounds that keep every edge's waypoint
         # count within 2^24 (max_step >= 1e-4 rad or m; 1e-12 once wrapped the count and
-        # returned waypoints 0.96 rad apart)
-        for name in _lazyprm.SETTINGS:
-            _lazyprm.check_setting(name, getattr(self, name))
+        # returned waypoints 0.96 rad apart). The core checks the same table when it
+        # receives these settings (`LazyPRM(world, lower, upper, settings)`).
+        _lazyprm.check_settings(self)
         if self.max_step > MAX_JOINT_STEP:
             raise InvalidArgumentError("max_step", f"must be <= {MAX_JOINT_STEP} (the path format's limit)",
                                        value=self.max_step)
@@ -221,8 +222,7 @@ class MotionPlanner:
                 checker.remove_object()
         checker.set_gripper_opening(opening_m)
         checker.set_situation(situation)
-        prm = _lazyprm.LazyPRM(checker.world, robot.lower, robot.upper)
-        prm.configure(**asdict(self.settings))
+        prm = _lazyprm.LazyPRM(checker.world, robot.lower, robot.upper, self.settings)
         ee = robot.model.frames[robot.ee_frame_id]
         prm.set_grasp_frame(int(ee.parentJoint), np.asarray(ee.placement.homogeneous) @ robot.T_ee_grasp)
         if isinstance(constraint, ManifoldConstraint):

@@ -110,30 +110,34 @@ struct Constraint {
   }
 };
 
+// Every planner setting, as the core uses it. It has no defaults of its own: the binding
+// fills each field from `regrasp.motion.PlannerSettings` (the one definition of the
+// defaults and their meaning) after checking it against `_lazyprm.SETTINGS` (the ranges
+// this code's arithmetic stays within).
 struct PlannerSettings {
-  double resolution_m = 0.01;        // collision-check resolution along edges (m of point travel)
-  double max_step = 0.05;            // largest change of any joint between path waypoints (rad or m)
-  double interp_step = 0.04;         // constrained interpolation step (joint-space norm)
-  double stray_factor = 2.0;         // reject a step longer than stray_factor * interp_step
-  double tolerance = 1e-5;           // projection tolerance on |F| (m, or sine of tilt)
-  int max_newton = 50;               // Newton iterations per projection
-  int k_neighbors = 12;              // roadmap connections per new vertex
-  double max_edge = 1.5;             // longest roadmap edge (joint-space norm)
-  int batch = 64;                    // samples added when the roadmap has no path
-  int shortcut_rounds = 60;          // shortcut attempts on a found path
-  double tree_range = 1.0;           // longest tree extension in free space (joint-space norm)
-  double tree_range_constrained = 0.6;  // longest tree extension on a manifold
-  int tree_rounds = 256;             // tree extensions per round before the roadmap grows
-  double min_extension = 0.05;       // shortest partial tree extension kept (joint-space norm)
-  bool partial_extension = false;    // keep the free part of a blocked tree extension
-  double batch_growth = 1.0;         // factor on the densification batch after each round
-  int lazy_routes_per_round = 8;     // candidate roadmap routes validated per round
-  double escape_distance_m = 0.6;    // Cartesian escape from the query's ends (0: off)
-  double escape_step_m = 0.01;       // its step
-  bool lazy_trees = true;            // tree edges are checked only when a route uses them
-  double unknown_edge_factor = 1.5;  // search cost of an unchecked edge, per unit length
-  double absorb_spacing = 0.3;       // a solved path enters the roadmap with a vertex this often (rad)
-  double local_fraction = 0.3;       // tree extensions from a random tree vertex toward a nearby sample
+  double resolution_m;            // collision-check resolution along edges (m of point travel)
+  double max_step;                // largest change of any joint between path waypoints (rad or m)
+  double interp_step;             // constrained interpolation step (joint-space norm)
+  double stray_factor;            // reject a step longer than stray_factor * interp_step
+  double tolerance;               // projection tolerance on |F| (m, or sine of tilt)
+  int max_newton;                 // Newton iterations per projection
+  int k_neighbors;                // roadmap connections per new vertex
+  double max_edge;                // longest roadmap edge (joint-space norm)
+  int batch;                      // samples added when the roadmap has no path
+  int shortcut_rounds;            // shortcut attempts on a found path
+  double tree_range;              // longest tree extension in free space (joint-space norm)
+  double tree_range_constrained;  // longest tree extension on a manifold
+  int tree_rounds;                // tree extensions per round before the roadmap grows
+  double min_extension;           // shortest partial tree extension kept (joint-space norm)
+  bool partial_extension;         // keep the free part of a blocked tree extension
+  double batch_growth;            // factor on the densification batch after each round
+  int lazy_routes_per_round;      // candidate roadmap routes validated per round
+  double escape_distance_m;       // Cartesian escape from the query's ends (0: off)
+  double escape_step_m;           // its step
+  bool lazy_trees;                // tree edges are checked only when a route uses them
+  double unknown_edge_factor;     // search cost of an unchecked edge, per unit length
+  double absorb_spacing;          // a solved path enters the roadmap with a vertex this often (rad)
+  double local_fraction;          // tree extensions from a random tree vertex toward a nearby sample
 };
 
 struct PlanStats {
@@ -167,7 +171,8 @@ class LazyPRM {
   int ee_body = -1;
   Tf body_grasp;
 
-  LazyPRM(World* w, const double* lo, const double* hi) : world(w), nq(w->chain.nq) {
+  LazyPRM(World* w, const double* lo, const double* hi, const PlannerSettings& s)
+      : world(w), settings(s), nq(w->chain.nq) {
     lower.assign(lo, lo + nq);
     upper.assign(hi, hi + nq);
   }
