@@ -61,6 +61,8 @@ if os.environ.get("REGRASP_NATIVE") == "1":
 ext = Extension(
     "regrasp._lazyprm",
     sources=["src/regrasp/_lazyprm.pyx"],
+    # the core's headers: a change to one rebuilds the extension (not only a .pyx change)
+    depends=sorted(str(p) for p in Path("src/regrasp/_core").glob("*.hpp")),
     include_dirs=[np.get_include(), str(include), str(eigen), "src/regrasp"],
     library_dirs=[str(prefix / "lib")],
     libraries=["coal"],

@@ -1,0 +1,213 @@
+// Bidirectional trees (RRT-Connect) grown from a query's ends when the roadmap cannot
+// answer. Their vertices and edges are roadmap vertices and (lazy or proven) edges, so
+// what one query grows the next reuses; a tree cut by an edge found invalid is pruned.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include "roadmap.hpp"
+
+namespace regrasp {
+
+class Trees : public Roadmap {
+ public:
+  using Roadmap::Roadmap;
+
+  // Bidirectional tree growth (RRT-Connect) between the query's ends. Tree vertices and
+  // edges are roadmap vertices and validated edges, so what one query grows the next reuses.
+  struct Tree {
+    std::vector<int> nodes;
+    std::vector<int> parent_of;  // by vertex id; -1: the root, or not in the tree
+    int tried = 0, grown = 0;    // extensions toward samples attempted / that added a vertex
+    size_t pruned_upto = 0;      // invalidated edges (Roadmap::invalidated_) already pruned for
+    int parent(int v) const { return v < (int)parent_of.size() ? parent_of[v] : -1; }
+    void set_parent(int v, int p) {
+      if (v >= (int)parent_of.size()) parent_of.resize(v + 1, -1);
+      parent_of[v] = p;
+    }
+  };
+
+  // Drop from a tree every vertex whose way to the root crosses an edge found invalid
+  // (the vertices stay in the roadmap). Parents always precede children in `nodes`.
+  // Only the edges invalidated since the tree was last pruned can cut it: when none of
+  // them is a tree edge, nothing is scanned.
+  void prune(Tree& t) {
+    bool cut = false;
+    for (; t.pruned_upto < invalidated_.size(); ++t.pruned_upto) {
+      const EdgeData& e = edges[invalidated_[t.pruned_upto]];
+      cut |= t.parent(e.b) == e.a || t.parent(e.a) == e.b;
+    }
+    if (!cut) return;
+    std::vector<int> keep;
+    keep.reserve(t.nodes.size());
+    std::vector<char> dead(num_vertices(), 0);
+    for (size_t k = 0; k < t.nodes.size(); ++k) {
+      const int v = t.nodes[k];
+      const int p = t.parent(v);
+      if (k == 0 || p < 0) { keep.push_back(v); continue; }
+      if (dead[p] || edge_state(p, v) == INVALID) {
+        dead[v] = 1;
+        t.set_parent(v, -1);
+      } else {
+        keep.push_back(v);
+      }
+    }
+    t.nodes.swap(keep);
+  }
+
+  // (squared distances: the same vertex as with dist, without a square root per vertex)
+  int nearest_in(const Tree& t, const double* q) const {
+    int best = -1;
+    double bd = std::numeric_limits<double>::infinity();
+    for (int v : t.nodes) {
+      const double* x = vertex(v);
+      double d2 = 0.0;
+      for (int i = 0; i < nq; ++i) {
+        const double d = x[i] - q[i];
+        d2 += d * d;
+      }
+      if (d2 < bd) { bd = d2; best = v; }
+    }
+    return best;
+  }
+
+  // One step from the tree's nearest vertex toward `target`; returns the new vertex, or
+  // the vertex at `target` when reached (reached = true), or -1 when blocked.
+  int extend(Tree& t, const double* target, bool& reached, const TimePoint& deadline,
+             int from = -1) {
+    reached = false;
+    const int near = from >= 0 ? from : nearest_in(t, target);
+    if (near < 0) return -1;
+    const double range = constraint.dim() == 0 ? settings.tree_range : settings.tree_range_constrained;
+    const double d = dist(vertex(near), target);
+    std::vector<double> q(target, target + nq);
+    if (d > range) {
+      for (int i = 0; i < nq; ++i) q[i] = vertex(near)[i] + (target[i] - vertex(near)[i]) * (range / d);
+      if (!project(q.data())) return -1;
+    } else {
+      reached = true;
+    }
+    if (dist(vertex(near), q.data()) < 1e-9) return -1;
+    if (settings.lazy_trees) {
+      // lazy: only the new state is checked; the edge waits until a route needs it
+      if (!world->valid(q.data())) { reached = false; return -1; }
+      const int v = add_vertex(q.data(), VALID, false);
+      add_lazy_edge(near, v);
+      t.nodes.push_back(v);
+      t.set_parent(v, near);
+      return v;
+    }
+    std::vector<double> buf;
+    if (constraint.dim() == 0) {
+      // walk toward q and keep the free part: trees creep into narrow openings
+      const double frac = settings.partial_extension
+                              ? world->free_fraction(vertex(near), q.data(), settings.resolution_m, scratch_)
+                              : ((world->valid(q.data()) &&
+                                  world->edge_valid(vertex(near), q.data(), settings.resolution_m, scratch_)) ? 1.0 : 0.0);
+      if (frac < 1.0) {
+        if (!settings.partial_extension) return -1;
+        reached = false;
+        if (frac * dist(vertex(near), q.data()) < settings.min_extension) return -1;
+        // the last state the walk found free (checked, and reached at the check resolution)
+        for (int i = 0; i < nq; ++i) q[i] = vertex(near)[i] + frac * (q[i] - vertex(near)[i]);
+      }
+      // the path's pieces are what a path check checks: check them as such
+      if (!free_segment(vertex(near), q.data(), buf)) return -1;
+    } else {
+      if (!world->valid(q.data())) return -1;
+      if (!steer(vertex(near), q.data(), buf, deadline)) return -1;
+    }
+    const int v = add_vertex(q.data(), VALID, false);
+    buf.resize(buf.size() - nq);  // interior only
+    add_valid_edge(near, v, buf);
+    t.nodes.push_back(v);
+    t.set_parent(v, near);
+    return v;
+  }
+
+  // Grow both trees for `rounds` extensions; on meeting, fill `route` (s ... g).
+  bool grow_trees(Tree& ta, Tree& tb, int s, int g, int rounds, const TimePoint& deadline,
+                  PlanStats& st, std::vector<int>& route, double local_fraction) {
+    std::vector<double> q;
+    Tree* a = &ta;
+    Tree* b = &tb;
+    std::uniform_real_distribution<double> U(0.0, 1.0);
+    std::normal_distribution<double> N(0.0, 1.0);
+    const double range = constraint.dim() == 0 ? settings.tree_range : settings.tree_range_constrained;
+    for (int r = 0; r < rounds; ++r) {
+      if ((r & 3) == 0 && Clock::now() > deadline) return false;
+      ++st.samples;
+      // mostly toward a uniform sample from the tree's nearest vertex (Voronoi bias, which
+      // favours the tree's outer vertices); sometimes from a vertex drawn uniformly from the
+      // tree toward a Gaussian sample around it, so that a tree shut in a pocket (a
+      // pre-grasp in a shelf) keeps growing from inside it and feels its way out
+      int from = -1;
+      bool ok = true;
+      if (local_fraction > 0.0 && a->nodes.size() > 1 && U(rng) < local_fraction) {
+        std::uniform_int_distribution<size_t> pick(0, a->nodes.size() - 1);
+        from = a->nodes[pick(rng)];
+        const double sigma = range / std::sqrt((double)nq);
+        q.resize(nq);
+        for (int i = 0; i < nq; ++i)
+          q[i] = std::min(std::max(vertex(from)[i] + sigma * N(rng), lower[i]), upper[i]);
+        ok = project(q.data());
+      } else {
+        ok = sample(q);
+      }
+      if (!ok) { ++st.projections_failed; std::swap(a, b); continue; }
+      bool reached = false;
+      const int v = extend(*a, q.data(), reached, deadline, from);
+      ++a->tried;
+      if (v >= 0) {
+        ++a->grown;
+        // connect the other tree toward the new vertex as far as it goes
+        bool met = false;
+        int last = -1;
+        for (int guard = 0; guard < 64; ++guard) {
+          bool hit = false;
+          // after the first step the connection goes on from the vertex it just added
+          // (RRT-Connect's straight "connect"), without a nearest search over the tree
+          const int w = extend(*b, vertex(v), hit, deadline, last);
+          if (w < 0) break;
+          last = w;
+          if (hit) { met = true; break; }
+        }
+        if (met) {
+          // `last` sits exactly on v's configuration: splice the two trees there
+          const Tree& from_s = (a == &ta) ? *a : *b;
+          const Tree& from_g = (a == &ta) ? *b : *a;
+          const int meet_s = (a == &ta) ? v : last;
+          const int meet_g = (a == &ta) ? last : v;
+          std::vector<int> left, right;
+          for (int x = meet_s; x != s; x = from_s.parent(x)) left.push_back(x);
+          left.push_back(s);
+          std::reverse(left.begin(), left.end());
+          for (int x = meet_g; x != g; x = from_g.parent(x)) right.push_back(x);
+          right.push_back(g);
+          // meet_s and meet_g are the same configuration: join them with a zero-length edge
+          add_valid_edge(meet_s, meet_g, {});
+          route = left;
+          route.insert(route.end(), right.begin(), right.end());
+          ++st.tree_meets;
+          const auto tv = Clock::now();
+          const bool ok = validate(route, deadline);
+          st.t_validate += std::chrono::duration<double>(Clock::now() - tv).count();
+          if (ok) return true;
+          // a lazy edge on the way was blocked: drop what hangs below it and grow on
+          // (going back to the roadmap search after every such meeting costs more than it finds)
+          prune(ta);
+          prune(tb);
+        }
+      }
+      std::swap(a, b);
+    }
+    st.tree_nodes = (int)(ta.nodes.size() + tb.nodes.size());
+    return false;
+  }
+};
+
+}  // namespace regrasp
