@@ -734,9 +734,12 @@ cdef class LazyPRM:
         regrasp_set_grasp_frame(self.core[0], c_body, <double*>T.data)
 
     def clear(self):
+        """Drop the roadmap: every vertex and edge."""
         self.core.clear()
 
     def clear_query(self):
+        """Keep the last query's start and goal as ordinary roadmap vertices (each `plan`
+        does this first; nothing is dropped)."""
         self.core.clear_query()
 
     property roadmap_nodes:

@@ -54,13 +54,8 @@ class PlannerSettings:
     batch: samples added to the roadmap in each densification round when it has no path
         yet; multiplied by `batch_growth` after each round (the default 1.0 keeps it
         constant), capped at 4096.
-
-    Every field's allowed range is `regrasp._lazyprm.SETTINGS` (what the compiled core
-    accepts); `max_step` lies in [1e-4, 0.05], `resolution_m` in [1e-5, 10] m,
-    `interp_step` and `escape_step_m` >= 1e-4, the integer fields within caps that
-    keep the core's arithmetic in range (`batch` and `k_neighbors` <= 4096,
-    `tree_rounds` <= 2^20, `max_newton` <= 10^4).
-    shortcut_rounds: shortcut attempts on a found path.
+    shortcut_rounds: shortcut attempts on a found path whose route is all new; a route
+        partly proven by earlier queries gets its new share of them.
     tree_range: longest tree extension in free space, joint-space norm (rad).
     tree_range_constrained: longest tree extension on a manifold (rad).
     tree_rounds: tree extensions per round before the roadmap is densified.
@@ -81,6 +76,12 @@ class PlannerSettings:
     local_fraction: share of tree extensions grown from a vertex drawn uniformly from the
         tree toward a Gaussian sample around it (the rest go from the nearest vertex toward
         a uniform sample), so that a tree shut in a pocket keeps growing from inside it.
+
+    Every field's allowed range is `regrasp._lazyprm.SETTINGS` (what the compiled core
+    accepts); `max_step` lies in [1e-4, 0.05], `resolution_m` in [1e-5, 10] m,
+    `interp_step` and `escape_step_m` >= 1e-4, the integer fields within caps that
+    keep the core's arithmetic in range (`batch` and `k_neighbors` <= 4096,
+    `tree_rounds` <= 2^20, `max_newton` <= 10^4).
     """
 
     resolution_m: float = 0.01

@@ -33,7 +33,8 @@ class Escapes : public Trees {
     int last = root;
     std::vector<double> since(vertex(root), vertex(root) + nq);
     const int steps = (int)std::min(std::ceil(settings.escape_distance_m / settings.escape_step_m), kMaxSegmentSteps);
-    Eigen::Matrix<double, 5, Eigen::Dynamic> J(5, nq);
+    Eigen::Matrix<double, 5, Eigen::Dynamic> J(5, nq), Jl(5, nq);  // sized once, not per step
+    Eigen::VectorXd dq(nq);
     auto keep = [&]() {
       if (buf.empty()) return;
       // the edge's waypoints are the very steps that were checked (the last one is cur)
@@ -67,9 +68,8 @@ class Escapes : public Trees {
       // damped least squares; a joint the step would push past a limit is held there and
       // the step is solved again without it
       std::fill(locked.begin(), locked.end(), 0);
-      Eigen::VectorXd dq(nq);
       for (int pass = 0; pass <= nq; ++pass) {
-        Eigen::Matrix<double, 5, Eigen::Dynamic> Jl = J;
+        Jl = J;
         for (int i = 0; i < nq; ++i)
           if (locked[i]) Jl.col(i).setZero();
         Eigen::Matrix<double, 5, 5> JJt = Jl * Jl.transpose();
