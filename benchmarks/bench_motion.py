@@ -2,7 +2,7 @@
 
     PYTHONPATH=src python benchmarks/bench_motion.py [--families peer,table_pick,box,bookshelf_small]
         [--seeds N] [--time-limit 10] [--limit K] [--queries DIR] [--planners regrasp,ompl-rrtconnect,ompl-prm]
-        [--workers 1] [--out runs.json]
+        [--workers 1] [--out runs.json] [--compare-src OTHER/src]
 
 Queries: `tests/data/queries/peer/*.json` (one group per query: unconstrained, slide, transfer) and
 `tests/data/queries/mbm/<family>/*.json` (one group per family); `--queries DIR` reads another copy. Planners:
@@ -41,6 +41,11 @@ runs draw from one stream seeded with 1; regrasp runs use seed = the run's seed.
 OMPL paths are simplified after the timed solve (`simplifySolution`, `--ompl-simplify-s`, untimed,
 reported as `simplify_time_s`) so that path lengths compare with regrasp's shortcut paths.
 
+`--compare-src OTHER/src` runs regrasp's planner on the same queries and seeds once more with
+another source tree (a subprocess of this script with that tree on PYTHONPATH, after this tree's
+runs) and prints both side by side: solved runs, median time and length, and how many runs gave
+a bit-identical path (a SHA-256 of the path array; `path_digest` in each record).
+
 `--workers N` (N > 1) runs problems in N processes. That is unfair for timing on a shared or
 small machine (the processes compete for cores and caches); use it only for a quick survey.
 
@@ -53,13 +58,16 @@ is one JSON object (see benchmarks/README.md); `--out` saves every run's record 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 import os
 import platform
 import resource
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -238,6 +246,12 @@ class RunRecord:
     second_time_s: float | None = None
     second_solved: bool | None = None
     second_collision_checks: int | None = None
+    path_digest: str | None = None  # SHA-256 (16 hex digits) of the first query's path array
+
+
+def path_digest(path: np.ndarray) -> str:
+    """A fingerprint of a path's exact float64 values: equal only for bit-identical paths."""
+    return hashlib.sha256(np.ascontiguousarray(path, dtype=np.float64).tobytes()).hexdigest()[:16]
 
 
 def path_length(path: np.ndarray) -> float:
@@ -286,7 +300,7 @@ def run_regrasp(problem: Problem, seed: int, time_limit_s: float) -> RunRecord:
         collision_checks=first.stats.collision_checks,
         path_length=path_length(first.path) if solved else None, waypoints=len(first.path), check_problems=problems,
         roadmap_nodes=first.stats.roadmap_nodes, second_time_s=second.stats.planning_time_s, second_solved=second_ok,
-        second_collision_checks=second.stats.collision_checks)
+        second_collision_checks=second.stats.collision_checks, path_digest=path_digest(first.path))
 
 
 # ---------------------------------------------------------------------------------- OMPL
@@ -719,6 +733,10 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         help="OMPL's geodesic step on a manifold, rad (default: regrasp's interp_step)")
     parser.add_argument("--ompl-simplify-s", type=float, default=1.0,
                         help="untimed OMPL path simplification budget, s (0: keep the raw path)")
+    parser.add_argument("--compare-src", type=Path, default=None,
+                        help="also run regrasp on the same queries and seeds with this other source tree (its "
+                             "src/ folder), in a subprocess, and show both side by side")
+    parser.add_argument("--records-only", type=Path, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     args.families = [f for f in args.families.split(",") if f]
     args.planners = [p for p in args.planners.split(",") if p]
@@ -732,12 +750,48 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     return args
 
 
+def compare(args: argparse.Namespace, records: Sequence[RunRecord], time_limit_s: float) -> dict:
+    """regrasp's runs with `--compare-src` (a subprocess of this script on that tree) beside
+    this tree's: per group, solved runs, median time and length, and bit-identical paths."""
+    src = args.compare_src.resolve()
+    out = Path(tempfile.mkdtemp(prefix="bench-motion-other-")) / "records.json"
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--records-only", str(out), "--planners", "regrasp",
+           "--families", ",".join(args.families), "--time-limit", str(args.time_limit), "--queries", str(args.queries)]
+    cmd += [] if args.seeds is None else ["--seeds", str(args.seeds)]
+    cmd += [] if args.limit is None else ["--limit", str(args.limit)]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(src), str(Path(__file__).resolve().parent)]))
+    print(f"\nother tree: running regrasp on the same queries with {src} ...", flush=True)
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    if done.returncode != 0 or not out.is_file():
+        print(done.stdout[-2000:] + done.stderr[-4000:], file=sys.stderr)
+        return {"source": str(src), "error": f"the other tree's run failed (exit code {done.returncode})"}
+    other = {(r["query"], r["seed"]): RunRecord(**r) for r in json.loads(out.read_text())}
+    mine = [r for r in records if r.planner == "regrasp"]
+    groups: dict = {}
+    print(f"\nregrasp, other tree ({src}) | this tree: solved, median s, median length; identical paths")
+    for group in dict.fromkeys(r.group for r in mine):
+        now = [r for r in mine if r.group == group]
+        then = [other[(r.query, r.seed)] for r in now if (r.query, r.seed) in other]
+        same = sum(1 for r in now if (r.query, r.seed) in other and other[(r.query, r.seed)].path_digest == r.path_digest
+                   and other[(r.query, r.seed)].status == r.status)
+        a, b = planner_stats(then, time_limit_s), planner_stats(now, time_limit_s)
+        groups[group] = {"other": a, "this": b, "identical_paths": same, "runs": len(now)}
+        print(f"{group:<20} {a['solved']:>3}/{a['runs']:<3} {_fmt(a['median_s']):>8} {_fmt(a['median_path_length'], '.2f'):>6}"
+              f" | {b['solved']:>3}/{b['runs']:<3} {_fmt(b['median_s']):>8} {_fmt(b['median_path_length'], '.2f'):>6}"
+              f"   identical {same}/{len(now)}")
+    return {"source": str(src), "groups": groups}
+
+
 def main(argv: Sequence[str] | None = None) -> dict:
     args = parse_args(argv)
     plan = RunPlan(planners=tuple(args.planners), seeds=args.seeds, time_limit_s=args.time_limit,
                    ompl=OmplConfig(resolution_rad=args.ompl_resolution, delta_rad=args.ompl_delta,
                                    simplify_s=args.ompl_simplify_s))
     files = query_files(args.families, args.limit, args.queries)
+    if args.records_only is not None:  # the subprocess of --compare-src
+        records = run_all(files, plan, 1)
+        args.records_only.write_text(json.dumps([asdict(r) for r in records]))
+        return {}
     info = machine()
     print(f"bench_motion: {len(files)} queries, planners {','.join(plan.planners)}, time limit {plan.time_limit_s:g} s; "
           f"machine: {info['nproc']} cpus, load {info['load_avg_1m']}, python {info['python']}, "
@@ -757,6 +811,8 @@ def main(argv: Sequence[str] | None = None) -> dict:
         "max_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
         "groups": groups, "targets": targets(groups, len(plan.seeds_for("peer"))),
     }
+    if args.compare_src is not None:
+        summary["compare"] = compare(args, records, plan.time_limit_s)
     if args.out is not None:
         args.out.write_text(json.dumps({"summary": summary, "runs": [asdict(r) for r in records]}, indent=1))
     print(json.dumps(summary, sort_keys=False), flush=True)
