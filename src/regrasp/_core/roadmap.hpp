@@ -23,7 +23,7 @@ class Roadmap : public Steering {
   struct Edge {
     int to;
     double cost;
-    int id;  // index into edge_data
+    int id;  // index into edges
   };
   struct EdgeData {
     int a, b;  // a < b
@@ -35,7 +35,7 @@ class Roadmap : public Steering {
   std::vector<char> vstate;
   std::vector<std::vector<Edge>> adj;
   std::vector<EdgeData> edges;
-  std::vector<char> query_vertex;  // start/goal of the current query, dropped by clear_query
+  std::vector<char> query_vertex;  // start/goal of the current query, unmarked by clear_query
   int query_no_ = 0;               // queries planned so far on this roadmap
   std::vector<int> invalidated_;   // edges found invalid during the current query, in order
 

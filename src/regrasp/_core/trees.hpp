@@ -17,8 +17,7 @@ class Trees : public Roadmap {
  public:
   using Roadmap::Roadmap;
 
-  // Bidirectional tree growth (RRT-Connect) between the query's ends. Tree vertices and
-  // edges are roadmap vertices and validated edges, so what one query grows the next reuses.
+  // One tree: its vertices (parents before children) and each one's parent.
   struct Tree {
     std::vector<int> nodes;
     std::vector<int> parent_of;  // by vertex id; -1: the root, or not in the tree
