@@ -42,9 +42,10 @@ OMPL paths are simplified after the timed solve (`simplifySolution`, `--ompl-sim
 reported as `simplify_time_s`) so that path lengths compare with regrasp's shortcut paths.
 
 `--compare-src OTHER/src` runs regrasp's planner on the same queries and seeds once more with
-another source tree (a subprocess of this script with that tree on PYTHONPATH, after this tree's
-runs) and prints both side by side: solved runs, median time and length, and how many runs gave
-a bit-identical path (a SHA-256 of the path array; `path_digest` in each record).
+another source tree (a subprocess of this script with that tree on PYTHONPATH), interleaved
+query by query with this tree's runs (which goes first alternates), and prints both side by
+side: solved runs, median time, length and checks, and how many runs gave a bit-identical path
+(a SHA-256 of the path array; `path_digest` in each record).
 
 `--workers N` (N > 1) runs problems in N processes. That is unfair for timing on a shared or
 small machine (the processes compete for cores and caches); use it only for a quick survey.
@@ -67,7 +68,6 @@ import resource
 import statistics
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -736,7 +736,7 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--compare-src", type=Path, default=None,
                         help="also run regrasp on the same queries and seeds with this other source tree (its "
                              "src/ folder), in a subprocess, and show both side by side")
-    parser.add_argument("--records-only", type=Path, default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     args.families = [f for f in args.families.split(",") if f]
     args.planners = [p for p in args.planners.split(",") if p]
@@ -750,25 +750,67 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     return args
 
 
-def compare(args: argparse.Namespace, records: Sequence[RunRecord], time_limit_s: float) -> dict:
-    """regrasp's runs with `--compare-src` (a subprocess of this script on that tree) beside
-    this tree's: per group, solved runs, median time and length, and bit-identical paths."""
-    src = args.compare_src.resolve()
-    out = Path(tempfile.mkdtemp(prefix="bench-motion-other-")) / "records.json"
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--records-only", str(out), "--planners", "regrasp",
-           "--families", ",".join(args.families), "--time-limit", str(args.time_limit), "--queries", str(args.queries)]
-    cmd += [] if args.seeds is None else ["--seeds", str(args.seeds)]
-    cmd += [] if args.limit is None else ["--limit", str(args.limit)]
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(src), str(Path(__file__).resolve().parent)]))
-    print(f"\nother tree: running regrasp on the same queries with {src} ...", flush=True)
-    done = subprocess.run(cmd, env=env, capture_output=True, text=True)
-    if done.returncode != 0 or not out.is_file():
-        print(done.stdout[-2000:] + done.stderr[-4000:], file=sys.stderr)
-        return {"source": str(src), "error": f"the other tree's run failed (exit code {done.returncode})"}
-    other = {(r["query"], r["seed"]): RunRecord(**r) for r in json.loads(out.read_text())}
+class OtherTree:
+    """regrasp from another source tree, in a subprocess of this script (`--serve`): it
+    plans one problem when asked, so that the two trees' runs interleave query by query
+    and machine load hits them alike."""
+
+    def __init__(self, src: Path, args: argparse.Namespace) -> None:
+        self.src = src.resolve()
+        cmd = [sys.executable, str(Path(__file__).resolve()), "--serve", "--planners", "regrasp",
+               "--time-limit", str(args.time_limit)]
+        cmd += [] if args.seeds is None else ["--seeds", str(args.seeds)]
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(self.src), str(Path(__file__).resolve().parent)]))
+        self.proc = subprocess.Popen(cmd, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+
+    def run(self, family: str, path: Path) -> list[RunRecord]:
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        self.proc.stdin.write(json.dumps([family, str(path)]) + "\n")
+        self.proc.stdin.flush()
+        line = self.proc.stdout.readline()
+        if not line:
+            raise RuntimeError(f"the run on {self.src} ended early (exit code {self.proc.wait()})")
+        return [RunRecord(**r) for r in json.loads(line)]
+
+    def close(self) -> None:
+        if self.proc.stdin is not None:
+            self.proc.stdin.close()
+        self.proc.wait()
+
+
+def serve(plan: RunPlan) -> None:
+    """The subprocess of `--compare-src`: one JSON line of records per problem asked on stdin."""
+    for line in sys.stdin:
+        family, path = json.loads(line)
+        records = run_problem(family, Path(path), plan, _progress_line)
+        sys.stdout.write(json.dumps([asdict(r) for r in records]) + "\n")
+        sys.stdout.flush()
+
+
+def run_compared(files: Sequence[tuple[str, Path]], plan: RunPlan,
+                 other: OtherTree) -> tuple[list[RunRecord], list[RunRecord]]:
+    """Every problem with this tree and the other, alternating which goes first."""
+    init_ompl()
+    mine: list[RunRecord] = []
+    theirs: list[RunRecord] = []
+    for k, (family, path) in enumerate(files):
+        if k % 2 == 0:
+            mine += run_problem(family, path, plan, _progress_line)
+            theirs += other.run(family, path)
+        else:
+            theirs += other.run(family, path)
+            mine += run_problem(family, path, plan, _progress_line)
+    return mine, theirs
+
+
+def compare(src: Path, records: Sequence[RunRecord], others: Sequence[RunRecord], time_limit_s: float) -> dict:
+    """regrasp's runs on the other tree beside this tree's: per group, solved runs, median
+    time, length and checks for both, and how many runs gave a bit-identical path."""
+    other = {(r.query, r.seed): r for r in others}
     mine = [r for r in records if r.planner == "regrasp"]
     groups: dict = {}
-    print(f"\nregrasp, other tree ({src}) | this tree: solved, median s, median length; identical paths")
+    print(f"\nregrasp, other tree ({src}) | this tree: solved, median s, median length, median checks; "
+          "identical paths (interleaved query by query)")
     for group in dict.fromkeys(r.group for r in mine):
         now = [r for r in mine if r.group == group]
         then = [other[(r.query, r.seed)] for r in now if (r.query, r.seed) in other]
@@ -777,8 +819,8 @@ def compare(args: argparse.Namespace, records: Sequence[RunRecord], time_limit_s
         a, b = planner_stats(then, time_limit_s), planner_stats(now, time_limit_s)
         groups[group] = {"other": a, "this": b, "identical_paths": same, "runs": len(now)}
         print(f"{group:<20} {a['solved']:>3}/{a['runs']:<3} {_fmt(a['median_s']):>8} {_fmt(a['median_path_length'], '.2f'):>6}"
-              f" | {b['solved']:>3}/{b['runs']:<3} {_fmt(b['median_s']):>8} {_fmt(b['median_path_length'], '.2f'):>6}"
-              f"   identical {same}/{len(now)}")
+              f" {_fmt(a['median_checks'], '.0f'):>7} | {b['solved']:>3}/{b['runs']:<3} {_fmt(b['median_s']):>8}"
+              f" {_fmt(b['median_path_length'], '.2f'):>6} {_fmt(b['median_checks'], '.0f'):>7}   identical {same}/{len(now)}")
     return {"source": str(src), "groups": groups}
 
 
@@ -787,17 +829,26 @@ def main(argv: Sequence[str] | None = None) -> dict:
     plan = RunPlan(planners=tuple(args.planners), seeds=args.seeds, time_limit_s=args.time_limit,
                    ompl=OmplConfig(resolution_rad=args.ompl_resolution, delta_rad=args.ompl_delta,
                                    simplify_s=args.ompl_simplify_s))
-    files = query_files(args.families, args.limit, args.queries)
-    if args.records_only is not None:  # the subprocess of --compare-src
-        records = run_all(files, plan, 1)
-        args.records_only.write_text(json.dumps([asdict(r) for r in records]))
+    if args.serve:  # the subprocess of --compare-src
+        serve(plan)
         return {}
+    if args.compare_src is not None and args.workers > 1:
+        sys.exit("--compare-src runs in one process: drop --workers")
+    files = query_files(args.families, args.limit, args.queries)
     info = machine()
     print(f"bench_motion: {len(files)} queries, planners {','.join(plan.planners)}, time limit {plan.time_limit_s:g} s; "
           f"machine: {info['nproc']} cpus, load {info['load_avg_1m']}, python {info['python']}, "
           f"ompl {info.get('ompl', '-')}", flush=True)
     t0 = time.perf_counter()
-    records = run_all(files, plan, args.workers)
+    others: list[RunRecord] = []
+    if args.compare_src is not None:
+        other = OtherTree(args.compare_src, args)
+        try:
+            records, others = run_compared(files, plan, other)
+        finally:
+            other.close()
+    else:
+        records = run_all(files, plan, args.workers)
     order = list(dict.fromkeys(r.group for r in records))
     groups = {g: group_summary([r for r in records if r.group == g], plan.time_limit_s) for g in order}
     print_table(groups)
@@ -812,7 +863,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
         "groups": groups, "targets": targets(groups, len(plan.seeds_for("peer"))),
     }
     if args.compare_src is not None:
-        summary["compare"] = compare(args, records, plan.time_limit_s)
+        summary["compare"] = compare(args.compare_src.resolve(), records, others, plan.time_limit_s)
     if args.out is not None:
         args.out.write_text(json.dumps({"summary": summary, "runs": [asdict(r) for r in records]}, indent=1))
     print(json.dumps(summary, sort_keys=False), flush=True)
