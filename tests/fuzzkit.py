@@ -23,7 +23,7 @@ import os
 import subprocess
 import sys
 import textwrap
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -205,8 +205,7 @@ class ArrayContext:
         checker.place_object(pose)
         bare = CollisionChecker(scene.robot, scene.table, scene.obstacles)
         reference = ReferenceChecker(scene.robot, scene.table, scene.obstacles)
-        prm = _lazyprm.LazyPRM(bare.world, scene.robot.lower, scene.robot.upper)
-        prm.configure(**asdict(PlannerSettings()))
+        prm = _lazyprm.LazyPRM(bare.world, scene.robot.lower, scene.robot.upper, PlannerSettings())
         return cls(scene=scene, checker=checker, bare=bare, reference=reference, data=scene.make_data(), lazyprm=prm)
 
 
@@ -360,8 +359,8 @@ def check_array_case(ctx: ArrayContext, call: str, a: Any, b: Any, limit: Any = 
             if err > 1e-2 or np.any(q < robot.lower - 1e-9) or np.any(q > robot.upper + 1e-9):
                 return ["wrong-answer:solve_ik"]
     if call == "core_plan":
-        status, path, _ = out
-        if status == "solved":
+        path = out.path
+        if out.solved:
             steps = np.max(np.abs(np.diff(path, axis=0))) if len(path) > 1 else 0.0
             if steps > 0.05 + 1e-9 or not np.allclose(path[0], a) or not np.allclose(path[-1], b):
                 return ["wrong-answer:core_plan-path"]

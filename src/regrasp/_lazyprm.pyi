@@ -1,9 +1,11 @@
 """Typed boundary of the compiled core (regrasp._lazyprm)."""
 
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+from regrasp.trajectory import PathStatus
 
 ROBOT: int
 ENV: int
@@ -17,7 +19,6 @@ NONE: int
 SLIDE: int
 UPRIGHT: int
 USER: int
-STATUS: tuple[str, str, str, str]
 INT32_MAX: int
 UINT64_MAX: int
 MAX_TIME_LIMIT_S: float
@@ -25,6 +26,7 @@ MAX_SEGMENT_STEPS: int
 SETTINGS: dict[str, tuple[str, float | None, float | None, bool]]
 
 def check_setting(name: str, value: object) -> int | float | bool: ...
+def check_settings(settings: object) -> dict[str, int | float | bool]: ...
 
 class CollisionWorld:
     gripper_value: float
@@ -64,17 +66,39 @@ class _UserConstraint(Protocol):
     def residual(self, q: np.ndarray) -> np.ndarray: ...
     def jacobian(self, q: np.ndarray) -> np.ndarray: ...
 
+class CoreStats:
+    """Counters of one core query and where its time went (s)."""
+    collision_checks: int
+    samples: int
+    projections_failed: int
+    roadmap_nodes: int
+    roadmap_edges: int
+    searches: int
+    tree_meets: int
+    tree_nodes: int
+    planning_time_s: float
+    t_search: float
+    t_validate: float
+    t_trees: float
+    t_escape: float
+    t_grow: float
+    t_link: float
+
+class CoreResult:
+    """What `LazyPRM.plan` answers; `path` is (N, nq), empty unless solved."""
+    status: PathStatus
+    path: np.ndarray
+    stats: CoreStats
+    @property
+    def solved(self) -> bool: ...
+
 class LazyPRM:
     lower: np.ndarray
     upper: np.ndarray
-    last_profile: dict[str, Any] | None
-    def __init__(self, world: CollisionWorld, lower: ArrayLike, upper: ArrayLike) -> None: ...
-    def configure(self, *, resolution_m: float, max_step: float, interp_step: float, stray_factor: float,
-                  tolerance: float, max_newton: int, k_neighbors: int, max_edge: float, batch: int,
-                  shortcut_rounds: int, tree_range: float, tree_range_constrained: float, tree_rounds: int,
-                  min_extension: float, partial_extension: bool, batch_growth: float, lazy_routes_per_round: int,
-                  escape_distance_m: float, escape_step_m: float, lazy_trees: bool, unknown_edge_factor: float,
-                  absorb_spacing: float, local_fraction: float = 0.0) -> None: ...
+    def __init__(self, world: CollisionWorld, lower: ArrayLike, upper: ArrayLike, settings: object) -> None:
+        """`settings`: a `regrasp.motion.PlannerSettings` (every field of `SETTINGS`)."""
+    @property
+    def settings(self) -> dict[str, int | float | bool]: ...
     def set_constraint(self, kind: int, body: int = 0, T_body_object: ArrayLike | None = None, z0: float = 0.0,
                        up_in_object: ArrayLike = (0.0, 0.0, 1.0), user: _UserConstraint | None = None,
                        support: tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike] | None = None) -> None: ...
@@ -87,4 +111,4 @@ class LazyPRM:
     def residual(self, q: ArrayLike) -> float: ...
     def project(self, q: ArrayLike) -> np.ndarray | None: ...
     def plan(self, start: ArrayLike, goal: ArrayLike, time_limit_s: float,
-             seed: int) -> tuple[str, np.ndarray, dict[str, Any]]: ...
+             seed: int) -> CoreResult: ...

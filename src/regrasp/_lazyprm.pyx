@@ -23,6 +23,7 @@ cimport numpy as cnp
 
 from regrasp.errors import IndexOutOfRangeError, InvalidArgumentError
 from regrasp.geometry import check_transform, real_array
+from regrasp.trajectory import PathStatus
 
 cnp.import_array()
 
@@ -374,7 +375,7 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
         cbool support
         double support_cx, support_cy, support_ax, support_ay, support_hx, support_hy
 
-    cdef cppclass PlannerSettings:
+    ctypedef struct PlannerSettings:
         double resolution_m
         double max_step
         double interp_step
@@ -410,8 +411,14 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
         double t_search, t_validate, t_trees, t_escape, t_grow, t_link
         int tree_meets, tree_nodes
 
+    ctypedef enum CorePathStatus "regrasp::PathStatus":
+        PATH_SOLVED "regrasp::PATH_SOLVED"
+        PATH_TIMEOUT "regrasp::PATH_TIMEOUT"
+        PATH_INVALID_START "regrasp::PATH_INVALID_START"
+        PATH_INVALID_GOAL "regrasp::PATH_INVALID_GOAL"
+
     cdef cppclass LazyPRMCore "regrasp::LazyPRM":
-        LazyPRMCore(World* w, const double* lo, const double* hi)
+        LazyPRMCore(World* w, const double* lo, const double* hi, const PlannerSettings& s)
         Constraint constraint
         PlannerSettings settings
         int ee_body
@@ -421,8 +428,8 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
         double residual(const double* q)
         cbool project(double* q)
         double support_slack_at(const double* q)
-        int plan(const double* start, const double* goal, double time_limit_s, unsigned long long seed,
-                 vector[double]& path, PlanStats& st) except +
+        CorePathStatus plan(const double* start, const double* goal, double time_limit_s, unsigned long long seed,
+                            vector[double]& path, PlanStats& st) except +
 
 cdef extern from *:
     """
@@ -445,7 +452,54 @@ cdef extern from *:
 
 
 NONE, SLIDE, UPRIGHT, USER = 0, 1, 2, 3
-STATUS = ("solved", "timeout", "invalid_start", "invalid_goal")
+
+_PATH_STATUS = {PATH_SOLVED: PathStatus.SOLVED, PATH_TIMEOUT: PathStatus.TIMEOUT,
+                PATH_INVALID_START: PathStatus.INVALID_START, PATH_INVALID_GOAL: PathStatus.INVALID_GOAL}
+"""The core's `regrasp::PathStatus`, member by member, as the library's `PathStatus`."""
+
+
+cdef class CoreStats:
+    """Counters of one core query, and where its time went (s), read from the core's PlanStats.
+
+    `planning_time_s` is the core's whole query; the `t_*` fields split it (roadmap search,
+    route validation, tree growth, escapes, roadmap densification, linking tree vertices),
+    for profiling. `tree_meets` counts the times the two trees met, `tree_nodes` their size.
+    """
+
+    cdef readonly long long collision_checks, samples, projections_failed
+    cdef readonly int roadmap_nodes, roadmap_edges, searches, tree_meets, tree_nodes
+    cdef readonly double planning_time_s, t_search, t_validate, t_trees, t_escape, t_grow, t_link
+
+    def __repr__(self):
+        return (f"CoreStats(collision_checks={self.collision_checks}, samples={self.samples}, "
+                f"roadmap_nodes={self.roadmap_nodes}, searches={self.searches}, "
+                f"planning_time_s={self.planning_time_s:.4f})")
+
+
+cdef CoreStats _core_stats(const PlanStats& st):
+    cdef CoreStats out = CoreStats.__new__(CoreStats)
+    out.collision_checks, out.samples, out.projections_failed = st.collision_checks, st.samples, st.projections_failed
+    out.roadmap_nodes, out.roadmap_edges, out.searches = st.roadmap_nodes, st.roadmap_edges, st.searches
+    out.tree_meets, out.tree_nodes, out.planning_time_s = st.tree_meets, st.tree_nodes, st.time_s
+    out.t_search, out.t_validate, out.t_trees = st.t_search, st.t_validate, st.t_trees
+    out.t_escape, out.t_grow, out.t_link = st.t_escape, st.t_grow, st.t_link
+    return out
+
+
+cdef class CoreResult:
+    """What `LazyPRM.plan` answers: a `PathStatus`, the path (N, nq) (empty unless solved) and
+    the query's `CoreStats`."""
+
+    cdef readonly object status
+    cdef readonly cnp.ndarray path
+    cdef readonly CoreStats stats
+
+    @property
+    def solved(self):
+        return self.status is PathStatus.SOLVED
+
+    def __repr__(self):
+        return f"CoreResult(status={self.status.value!r}, path=<{self.path.shape[0]} waypoints>, stats={self.stats!r})"
 
 
 cdef int _user_trampoline(void* ctx, const double* q, double* F, double* J) noexcept with gil:
@@ -502,7 +556,8 @@ SETTINGS = {
     "absorb_spacing": ("real", 1e-3, 1e3, False),
     "local_fraction": ("real", 0.0, 1.0, False),
 }
-"""Every planner setting and the range the core accepts. Integer caps keep the core's
+"""Every planner setting (a field of the core's `PlannerSettings`) and the range the core
+accepts; the defaults are `regrasp.motion.PlannerSettings`'s. Integer caps keep the core's
 `int` arithmetic from overflowing (tree rounds grow 64-fold, Newton loops count up to
 the cap); lower bounds on steps keep every per-edge step count within 2^24."""
 
@@ -521,34 +576,64 @@ def check_setting(str name, value):
     return _real(value, name, lo, hi, lo_open)
 
 
+def check_settings(settings):
+    """Every field of `SETTINGS`, read from the attributes of `settings` (a
+    `regrasp.motion.PlannerSettings`) and checked by `check_setting`, as a dict of the core's
+    types; `InvalidArgumentError` names a missing or out-of-range field."""
+    values = {}
+    for name in SETTINGS:
+        try:
+            value = getattr(settings, name)
+        except AttributeError:
+            raise InvalidArgumentError("settings", f"has no planner setting {name!r}",
+                                       value=type(settings).__name__) from None
+        values[name] = check_setting(name, value)
+    return values
+
+
+cdef PlannerSettings _core_settings(object settings, double joint_span) except *:
+    """The core's one settings struct from `settings`, every field checked (`check_settings`),
+    and `max_step` fine enough only as far as the widest joint range keeps an edge within
+    `MAX_SEGMENT_STEPS` waypoints."""
+    values = check_settings(settings)
+    if joint_span / values["max_step"] > MAX_SEGMENT_STEPS:
+        raise InvalidArgumentError("max_step", f"a joint range of {joint_span:g} needs more than "
+                                   f"{MAX_SEGMENT_STEPS} waypoints per edge at this step", value=values["max_step"])
+    cdef PlannerSettings out = values
+    return out
+
+
 def _support_rectangle(support):
-    """(com (3,) contiguous, centre, unit axis, half sizes) from `support`, or ValueError."""
+    """(com (3,) contiguous, centre, unit axis, half sizes) from `support`, or an
+    `InvalidArgumentError` naming the part of `support` that is wrong."""
     try:
         com_in_object, centre, axis, half = support
     except (TypeError, ValueError):
-        raise ValueError("support: expected (com_in_object, (cx, cy), (ax, ay), (hx, hy))") from None
-    com = np.ascontiguousarray(com_in_object, dtype=np.float64).ravel()
+        raise InvalidArgumentError("support", "expected (com_in_object, (cx, cy), (ax, ay), (hx, hy))",
+                                   value=support) from None
+    com = np.ascontiguousarray(real_array(com_in_object, "support com_in_object"), dtype=np.float64).ravel()
     if com.shape[0] != 3 or not np.all(np.isfinite(com)):
-        raise ValueError(f"support com_in_object: expected a finite 3-vector, got {com_in_object!r}")
+        raise InvalidArgumentError("support com_in_object", "expected a finite 3-vector", value=com_in_object)
     out = [com]
     for name, value in (("centre", centre), ("axis", axis), ("half sizes", half)):
-        v = np.asarray(value, dtype=np.float64).ravel()
+        v = np.asarray(real_array(value, f"support {name}"), dtype=np.float64).ravel()
         if v.shape[0] != 2 or not np.all(np.isfinite(v)):
-            raise ValueError(f"support {name}: expected two finite numbers, got {value!r}")
+            raise InvalidArgumentError(f"support {name}", "expected two finite numbers", value=value)
         out.append((float(v[0]), float(v[1])))
     ax, ay = out[2]
     if abs(math.hypot(ax, ay) - 1.0) > 1e-6:
-        raise ValueError(f"support axis: must be a unit vector, got ({ax}, {ay})")
+        raise InvalidArgumentError("support axis", "must be a unit vector (to 1e-6)", value=(ax, ay))
     hx, hy = out[3]
     if not (hx > 0 and hy > 0):
-        raise ValueError(f"support half sizes: must be positive (m), got ({hx}, {hy})")
+        raise InvalidArgumentError("support half sizes", "must be positive (m)", value=(hx, hy))
     return out
 
 
 cdef class LazyPRM:
     """Constrained lazy PRM over one manifold; the roadmap persists across `plan` calls.
 
-    `clear()` drops the roadmap; `clear_query()` drops only the last start and goal.
+    `clear()` drops the roadmap; `clear_query()` turns the last query's start and goal into
+    ordinary roadmap vertices (each `plan` does so first).
     """
 
     cdef LazyPRMCore* core
@@ -556,52 +641,27 @@ cdef class LazyPRM:
     cdef int nq
     cdef object user  # keeps a user constraint alive while the core points at it
     cdef public object lower, upper
-    cdef public object last_profile  # where the last plan() spent its time (s), for profiling
 
-    def __cinit__(self, CollisionWorld world, lower, upper):
+    def __cinit__(self, CollisionWorld world, lower, upper, settings):
+        """`settings`: every planner setting, as the attributes of a
+        `regrasp.motion.PlannerSettings` (each checked against `SETTINGS`)."""
         world._require()
         cdef cnp.ndarray lo = _joints(lower, world.nq, "lower")
         cdef cnp.ndarray hi = _joints(upper, world.nq, "upper")
         if not np.all(lo <= hi):
             raise InvalidArgumentError("lower", "must be <= upper in every joint", value=lo.tolist())
+        cdef PlannerSettings s = _core_settings(settings, float(np.max(hi - lo)) if world.nq else 0.0)
         self.world = world
         self.nq = world.nq
         self.lower, self.upper = lo.copy(), hi.copy()
-        self.core = new LazyPRMCore(world.w, <double*>lo.data, <double*>hi.data)
+        self.core = new LazyPRMCore(world.w, <double*>lo.data, <double*>hi.data, s)
         self.user = None
 
     def __dealloc__(self):
         if self.core != NULL:
             del self.core
 
-    def configure(self, **settings):
-        """Set every planner setting, each checked against `SETTINGS` (the ranges the core
-        accepts; `regrasp.motion.PlannerSettings` checks the same table first)."""
-        unknown = sorted(set(settings) - set(SETTINGS))
-        if unknown:
-            raise InvalidArgumentError("settings", f"unknown planner setting(s) {unknown}")
-        missing = sorted(set(SETTINGS) - set(settings) - {"local_fraction"})
-        if missing:
-            raise InvalidArgumentError("settings", f"missing planner setting(s) {missing}")
-        v = {name: check_setting(name, value) for name, value in settings.items()}
-        v.setdefault("local_fraction", 0.0)
-        span = float(np.max(self.upper - self.lower)) if self.nq else 0.0
-        if span / v["max_step"] > MAX_SEGMENT_STEPS:
-            raise InvalidArgumentError("max_step", f"a joint range of {span:g} needs more than {MAX_SEGMENT_STEPS} "
-                                       f"waypoints per edge at this step", value=v["max_step"])
-        s = &self.core.settings
-        s.resolution_m, s.max_step, s.interp_step = v["resolution_m"], v["max_step"], v["interp_step"]
-        s.stray_factor, s.tolerance, s.max_newton = v["stray_factor"], v["tolerance"], v["max_newton"]
-        s.k_neighbors, s.max_edge, s.batch = v["k_neighbors"], v["max_edge"], v["batch"]
-        s.shortcut_rounds, s.tree_range = v["shortcut_rounds"], v["tree_range"]
-        s.tree_range_constrained, s.tree_rounds = v["tree_range_constrained"], v["tree_rounds"]
-        s.min_extension, s.partial_extension, s.batch_growth = v["min_extension"], v["partial_extension"], v["batch_growth"]
-        s.lazy_routes_per_round = v["lazy_routes_per_round"]
-        s.escape_distance_m, s.escape_step_m = v["escape_distance_m"], v["escape_step_m"]
-        s.lazy_trees, s.unknown_edge_factor = v["lazy_trees"], v["unknown_edge_factor"]
-        s.absorb_spacing, s.local_fraction = v["absorb_spacing"], v["local_fraction"]
-
-    def set_constraint(self, int kind, int body=0, T_body_object=None, double z0=0.0, up_in_object=(0.0, 0.0, 1.0),
+    def set_constraint(self, kind, body=0, T_body_object=None, z0=0.0, up_in_object=(0.0, 0.0, 1.0),
                        user=None, support=None):
         """Built-in constraint (NONE, SLIDE, UPRIGHT) on the object riding on `body`, or USER.
 
@@ -618,36 +678,36 @@ cdef class LazyPRM:
         cdef cnp.ndarray u = None
         cdef cnp.ndarray com = None
         cdef Constraint* c
-        if kind not in (NONE, SLIDE, UPRIGHT, USER):
-            raise ValueError(f"constraint kind must be 0..3, got {kind}")
+        cdef int c_kind = _integer(kind, "kind", NONE, USER)
+        cdef int c_body = 0
+        cdef double c_z0 = 0.0
         rect = None
-        if kind in (SLIDE, UPRIGHT):
-            if body < 0 or body >= self.world.w.num_bodies():
-                raise IndexError(f"body {body} out of range")
+        if c_kind in (SLIDE, UPRIGHT):
+            c_body = _index(body, "body", self.world.w.num_bodies())
             T = _matrix(T_body_object, "T_body_object")
-            u = np.ascontiguousarray(up_in_object, dtype=np.float64).ravel()
+            u = np.ascontiguousarray(real_array(up_in_object, "up_in_object"), dtype=np.float64).ravel()
             if u.shape[0] != 3 or not np.all(np.isfinite(u)) or np.linalg.norm(u) < 1e-9:
-                raise ValueError("up_in_object: expected a finite non-zero 3-vector")
-            if not np.isfinite(z0):
-                raise ValueError("z0 must be finite")
-        elif kind == USER:
+                raise InvalidArgumentError("up_in_object", "expected a finite non-zero 3-vector", value=up_in_object)
+            c_z0 = _real(z0, "z0")
+        elif c_kind == USER:
             if user is None or int(user.nq) != self.nq or int(user.dim) < 1 or int(user.dim) >= self.nq:
-                raise ValueError(f"user constraint needs nq == {self.nq} and 1 <= dim < nq")
+                raise InvalidArgumentError("user", f"a user constraint needs nq == {self.nq} and 1 <= dim < nq",
+                                           value=None if user is None else (user.nq, user.dim))
         if support is not None:
-            if kind != SLIDE:
-                raise ValueError(f"support applies to the SLIDE constraint only, got kind {kind}")
+            if c_kind != SLIDE:
+                raise InvalidArgumentError("support", "applies to the SLIDE constraint only", value=f"kind {c_kind}")
             rect = _support_rectangle(support)
             com = rect[0]
         # every argument is good: now change the constraint
         self.core.clear()
-        self.core.constraint.type = kind
+        self.core.constraint.type = c_kind
         self.core.constraint.support = False
         self.user = None
-        if kind in (SLIDE, UPRIGHT):
-            self.core.constraint.body = body
-            self.core.constraint.z0 = z0
+        if c_kind in (SLIDE, UPRIGHT):
+            self.core.constraint.body = c_body
+            self.core.constraint.z0 = c_z0
             regrasp_set_constraint_frame(self.core.constraint, <double*>T.data, <double*>u.data)
-        elif kind == USER:
+        elif c_kind == USER:
             user.error = None
             self.user = user
             self.core.constraint.user_dim = int(user.dim)
@@ -674,14 +734,22 @@ cdef class LazyPRM:
         regrasp_set_grasp_frame(self.core[0], c_body, <double*>T.data)
 
     def clear(self):
+        """Drop the roadmap: every vertex and edge."""
         self.core.clear()
 
     def clear_query(self):
+        """Keep the last query's start and goal as ordinary roadmap vertices (each `plan`
+        does this first; nothing is dropped)."""
         self.core.clear_query()
 
     property roadmap_nodes:
         def __get__(self):
             return self.core.num_vertices()
+
+    property settings:
+        """The settings the core plans with, read back from its struct (a dict by field)."""
+        def __get__(self):
+            return self.core.settings
 
     cdef cnp.ndarray _q(self, object q, str name):
         return _joints(q, self.nq, name)
@@ -706,8 +774,8 @@ cdef class LazyPRM:
             raise err
 
     def plan(self, start, goal, time_limit_s, seed):
-        """(status, path (N, nq), stats dict). Start and goal are checked by the caller
-        against limits and the manifold; here only shapes and finiteness. `seed` is an
+        """A `CoreResult`: status, path (N, nq) and stats. Start and goal are checked by the
+        caller against limits and the manifold; here only shapes and finiteness. `seed` is an
         integer in [0, 2^64); a time limit above `MAX_TIME_LIMIT_S` s (or infinite) is
         clamped to it."""
         cdef cnp.ndarray a = self._q(start, "start")
@@ -716,7 +784,7 @@ cdef class LazyPRM:
         cdef unsigned long long c_seed = _integer(seed, "seed", 0, UINT64_MAX)
         cdef vector[double] path
         cdef PlanStats st
-        cdef int status
+        cdef CorePathStatus status
         try:
             if self.user is None:
                 with nogil:
@@ -728,10 +796,8 @@ cdef class LazyPRM:
             raise InvalidArgumentError("settings", str(exc)) from None
         self._raise_user()
         n = path.size() // self.nq
-        out = np.array([path[i] for i in range(path.size())], dtype=np.float64).reshape(n, self.nq)
-        stats = dict(collision_checks=st.collision_checks, samples=st.samples,
-                     projections_failed=st.projections_failed, roadmap_nodes=st.roadmap_nodes,
-                     roadmap_edges=st.roadmap_edges, searches=st.searches, planning_time_s=st.time_s)
-        self.last_profile = dict(search=st.t_search, validate=st.t_validate, trees=st.t_trees, escape=st.t_escape,
-                                 grow=st.t_grow, link=st.t_link, tree_meets=st.tree_meets, tree_nodes=st.tree_nodes)
-        return STATUS[status], out, stats
+        cdef CoreResult out = CoreResult.__new__(CoreResult)
+        out.status = _PATH_STATUS[status]
+        out.path = np.array([path[i] for i in range(path.size())], dtype=np.float64).reshape(n, self.nq)
+        out.stats = _core_stats(st)
+        return out

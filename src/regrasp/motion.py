@@ -39,7 +39,8 @@ MAX_JOINT_STEP = 0.05        # rad or m between waypoints, in every joint
 
 @dataclass(frozen=True, kw_only=True)
 class PlannerSettings:
-    """LazyPRM settings.
+    """LazyPRM settings: the one definition of their defaults. The compiled core has none of
+    its own; it receives these, every field, in one struct.
 
     resolution_m: largest motion of any robot or held-object point between two checked
         states of an edge, in metres.
@@ -53,13 +54,8 @@ class PlannerSettings:
     batch: samples added to the roadmap in each densification round when it has no path
         yet; multiplied by `batch_growth` after each round (the default 1.0 keeps it
         constant), capped at 4096.
-
-    Every field's allowed range is `regrasp._lazyprm.SETTINGS` (what the compiled core
-    accepts); `max_step` lies in [1e-4, 0.05], `resolution_m` in [1e-5, 10] m,
-    `interp_step` and `escape_step_m` >= 1e-4, the integer fields within caps that
-    keep the core's arithmetic in range (`batch` and `k_neighbors` <= 4096,
-    `tree_rounds` <= 2^20, `max_newton` <= 10^4).
-    shortcut_rounds: shortcut attempts on a found path.
+    shortcut_rounds: shortcut attempts on a found path whose route is all new; a route
+        partly proven by earlier queries gets its new share of them.
     tree_range: longest tree extension in free space, joint-space norm (rad).
     tree_range_constrained: longest tree extension on a manifold (rad).
     tree_rounds: tree extensions per round before the roadmap is densified.
@@ -80,6 +76,12 @@ class PlannerSettings:
     local_fraction: share of tree extensions grown from a vertex drawn uniformly from the
         tree toward a Gaussian sample around it (the rest go from the nearest vertex toward
         a uniform sample), so that a tree shut in a pocket keeps growing from inside it.
+
+    Every field's allowed range is `regrasp._lazyprm.SETTINGS` (what the compiled core
+    accepts); `max_step` lies in [1e-4, 0.05], `resolution_m` in [1e-5, 10] m,
+    `interp_step` and `escape_step_m` >= 1e-4, the integer fields within caps that
+    keep the core's arithmetic in range (`batch` and `k_neighbors` <= 4096,
+    `tree_rounds` <= 2^20, `max_newton` <= 10^4).
     """
 
     resolution_m: float = 0.01
@@ -110,9 +112,9 @@ class PlannerSettings:
         # one table of ranges, the core's (`_lazyprm.SETTINGS`): integers that fit its C
         # ints without overflow, and step lower bounds that keep every edge's waypoint
         # count within 2^24 (max_step >= 1e-4 rad or m; 1e-12 once wrapped the count and
-        # returned waypoints 0.96 rad apart)
-        for name in _lazyprm.SETTINGS:
-            _lazyprm.check_setting(name, getattr(self, name))
+        # returned waypoints 0.96 rad apart). The core checks the same table when it
+        # receives these settings (`LazyPRM(world, lower, upper, settings)`).
+        _lazyprm.check_settings(self)
         if self.max_step > MAX_JOINT_STEP:
             raise InvalidArgumentError("max_step", f"must be <= {MAX_JOINT_STEP} (the path format's limit)",
                                        value=self.max_step)
@@ -221,8 +223,7 @@ class MotionPlanner:
                 checker.remove_object()
         checker.set_gripper_opening(opening_m)
         checker.set_situation(situation)
-        prm = _lazyprm.LazyPRM(checker.world, robot.lower, robot.upper)
-        prm.configure(**asdict(self.settings))
+        prm = _lazyprm.LazyPRM(checker.world, robot.lower, robot.upper, self.settings)
         ee = robot.model.frames[robot.ee_frame_id]
         prm.set_grasp_frame(int(ee.parentJoint), np.asarray(ee.placement.homogeneous) @ robot.T_ee_grasp)
         if isinstance(constraint, ManifoldConstraint):
@@ -322,23 +323,23 @@ class MotionPlanner:
         remaining = time_limit_s - setup - (time.perf_counter() - t0)
         if remaining <= 0:
             return self._early(PathStatus.TIMEOUT, "time limit reached before planning", t0)
-        status, path, stats = manifold.prm.plan(q0, q1, remaining, int(seed))
+        core = manifold.prm.plan(q0, q1, remaining, int(seed))
         manifold.queries += 1
-        result_status = PathStatus(status)
+        stats = core.stats
         reason = None
-        if result_status is PathStatus.TIMEOUT:
-            reason = f"no path found within {time_limit_s:g} s ({stats['roadmap_nodes']} roadmap nodes)"
-        elif result_status is not PathStatus.SOLVED:
-            reason = f"{status} (collision)"
-        log.debug("motion query on manifold %s: %s in %.3f s, %d nodes%s", key[0][0], status, stats["planning_time_s"],
-                  stats["roadmap_nodes"], " (roadmap reused)" if reused else "")
+        if core.status is PathStatus.TIMEOUT:
+            reason = f"no path found within {time_limit_s:g} s ({stats.roadmap_nodes} roadmap nodes)"
+        elif core.status is not PathStatus.SOLVED:
+            reason = f"{core.status.value} (collision)"
+        log.debug("motion query on manifold %s: %s in %.3f s, %d nodes%s", key[0][0], core.status.value,
+                  stats.planning_time_s, stats.roadmap_nodes, " (roadmap reused)" if reused else "")
         return MotionResult(
-            status=result_status, path=path if result_status is PathStatus.SOLVED else np.zeros((0, robot.nq)),
+            status=core.status, path=core.path if core.solved else np.zeros((0, robot.nq)),
             stats=MotionStats(planning_time_s=time.perf_counter() - t0, setup_time_s=setup,
-                              collision_checks=stats["collision_checks"],
-                              roadmap_nodes=stats["roadmap_nodes"], roadmap_edges=stats["roadmap_edges"],
-                              samples=stats["samples"], projections_failed=stats["projections_failed"],
-                              searches=stats["searches"], roadmap_reused=reused and manifold.queries > 1),
+                              collision_checks=stats.collision_checks,
+                              roadmap_nodes=stats.roadmap_nodes, roadmap_edges=stats.roadmap_edges,
+                              samples=stats.samples, projections_failed=stats.projections_failed,
+                              searches=stats.searches, roadmap_reused=reused and manifold.queries > 1),
             reason=reason)
 
     def _closed_on(self, held: ObjectSpec, grasp: Transform) -> float:
