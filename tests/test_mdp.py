@@ -35,6 +35,7 @@ def test_counts_follow_the_rules():
         ActionKind.LIFT: 3,
         ActionKind.SLIDE: 3 * 2 + 2 + 2 + 2,   # n(n−1) ordered placement pairs per grasp
         ActionKind.TRANSFER: 1,                # only (1,1) → (1,2); (3,0) has no liftable goal pair
+        ActionKind.PLACE: 0,                   # the planner appends the place after the target: no MDP action
     }
     assert mdp.n_actions == 55
     assert [mdp.states[t].kind for t in mdp.target_states] == [StateKind.LIFTED]

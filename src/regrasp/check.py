@@ -78,6 +78,7 @@ import numpy as np
 from .collision import CollisionChecker, Situation, coal_shape
 from .errors import InvalidArgumentError, RobotModelError, SceneError
 from .foliation.constraints import object_pose, object_width_along
+from .foliation.manifolds import ActionKind
 from .geometry import Transform, invert, rotation_angle, wrap_angle, yaw_of
 from .grasps import holding_torques, is_high_quality
 from .io import load_scene, parse_plan, parse_scene, read_executed_plan
@@ -149,15 +150,11 @@ INFO_CODES: tuple[str, ...] = ("not_checked", "true_torque", "true_torque_over_l
 made from a camera's observation of a scene names the observed file; its geometry is
 what is checked, against this scene)."""
 
-ACTION_MODE: Mapping[str, tuple[str, bool]] = {
-    "transit": ("regrasp", False), "approach": ("regrasp", False), "release": ("regrasp", False),
-    "slide": ("slide", True), "lift": ("transfer", True), "transfer": ("transfer", True),
-    "place": ("transfer", True),
-}
+ACTION_MODE: Mapping[str, tuple[str, bool]] = {k.value: (k.mode.value, k.holding) for k in ActionKind}
 """The mode and `holding` value each action belongs to (FORMATS.md, "Plan")."""
 
-OFF_TABLE_ACTIONS = frozenset({"lift", "transfer", "place"})
-ON_TABLE_HOLDING = frozenset({"approach", "slide", "place"})
+OFF_TABLE_ACTIONS = frozenset(k for k in ActionKind if k.off_table)
+ON_TABLE_HOLDING = frozenset({ActionKind.APPROACH, ActionKind.SLIDE, ActionKind.PLACE})
 """Segments after which the object rests on the table, held or not, so it may be released."""
 
 _Z = np.array([0.0, 0.0, 1.0])
@@ -562,9 +559,9 @@ class _PlanChecker:
         seg = s.segment
         mode, holding = ACTION_MODE[seg.action]
         if seg.mode != mode or seg.holding != holding:
-            self.add("mode_action", s.index, None, f"action {seg.action!r} belongs to mode {mode!r} with holding "
-                     f"{str(holding).lower()}; got mode {seg.mode!r}, holding {str(seg.holding).lower()}")
-        if seg.action in ("approach", "release") and seg.grasp is None:
+            self.add("mode_action", s.index, None, f"action {seg.action.value!r} belongs to mode {mode!r} with holding "
+                     f"{str(holding).lower()}; got mode {seg.mode.value!r}, holding {str(seg.holding).lower()}")
+        if seg.action in (ActionKind.APPROACH, ActionKind.RELEASE) and seg.grasp is None:
             self.add("missing_grasp", s.index, None, f"an {seg.action} needs the grasp it moves to or from")
 
     def _check_sequence(self) -> None:
@@ -631,8 +628,8 @@ class _PlanChecker:
             seg = s.segment
             if seg.grasp is None:
                 continue
-            if seg.action in ("approach", "release"):
-                k = len(s.path) - 1 if seg.action == "approach" else 0
+            if seg.action in (ActionKind.APPROACH, ActionKind.RELEASE):
+                k = len(s.path) - 1 if seg.action == ActionKind.APPROACH else 0
                 hand = object_pose(self.robot, self.data, s.path[k], seg.grasp)
                 d, a = _pose_error(seg.object_pose, hand)
                 if d > POSE_TOL_M or a > POSE_TOL_RAD:
@@ -664,7 +661,7 @@ class _PlanChecker:
         """Object at `object_pose`, gripper open; fingers may touch it in approach/release."""
         checker.place_object(s.segment.object_pose)
         checker.set_gripper_opening(None)
-        checker.set_situation(Situation.FREE if s.action == "transit" else Situation.GRASPING)
+        checker.set_situation(Situation.FREE if s.action == ActionKind.TRANSIT else Situation.GRASPING)
         depth = -self.table_distance(s.segment.object_pose)
         if depth > TABLE_PENETRATION_TOL_M:
             self.add("table_contact", s.index, None, f"the resting object penetrates the table by "
@@ -747,13 +744,13 @@ class _PlanChecker:
     # ---- manifold constraints
 
     def _check_constraint(self, s: _Seg) -> None:
-        if s.action == "slide":
+        if s.action == ActionKind.SLIDE:
             self._check_slide(s)
         elif s.action in OFF_TABLE_ACTIONS:
             self._check_upright(s)
-            if s.action == "lift":
+            if s.action == ActionKind.LIFT:
                 self._check_vertical(s, "lift_not_vertical", reference=0, up=True)
-            elif s.action == "place":
+            elif s.action == ActionKind.PLACE:
                 self._check_vertical(s, "place_not_vertical", reference=len(s.path) - 1, up=False)
 
     def _check_slide(self, s: _Seg) -> None:
@@ -906,7 +903,7 @@ class _PlanChecker:
     def _summary(self, s: _Seg, torques: tuple[float | None, float | None]) -> SegmentSummary:
         seg = s.segment
         travel = ends = None
-        if s.action == "slide":
+        if s.action == ActionKind.SLIDE:
             xy = s.poses[:, :2, 3]
             travel = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
             ends = float(np.linalg.norm(xy[-1] - xy[0]))
@@ -932,12 +929,12 @@ def _free_with_table_contact(checker: CollisionChecker, q0: np.ndarray, q1: np.n
 
 def _contact_allowed(action: str, n: int) -> list[bool]:
     """Per waypoint of a holding segment: may the object touch the table there?"""
-    if action == "slide":
+    if action == ActionKind.SLIDE:
         return [True] * n
     allowed = [False] * n
-    if action == "lift":
+    if action == ActionKind.LIFT:
         allowed[0] = True
-    elif action == "place":
+    elif action == ActionKind.PLACE:
         allowed[-1] = True
     return allowed
 
@@ -946,19 +943,19 @@ def _sequence_problem(previous: str | None, action: str, holding: bool) -> str |
     """Why `action` cannot follow `previous` (None when it can). The object rests until an
     approach grasps it; a lift takes it off the table; only a place puts it back."""
     held_before = previous in ACTION_MODE and ACTION_MODE[previous][1]
-    lifted = previous in ("lift", "transfer")
-    if holding and not (held_before or previous == "approach"):
+    lifted = previous in (ActionKind.LIFT, ActionKind.TRANSFER)
+    if holding and not (held_before or previous == ActionKind.APPROACH):
         return f"a {action} holds the object, but the previous segment ({previous or 'none'}) did not grasp it"
-    if action == "lift" and lifted:
+    if action == ActionKind.LIFT and lifted:
         return "a lift must start with the object on the table; it is already lifted"
-    if action in ("transfer", "place") and not lifted:
+    if action in (ActionKind.TRANSFER, ActionKind.PLACE) and not lifted:
         return f"a {action} carries a lifted object; the previous segment ({previous}) did not lift it"
-    if action == "slide" and lifted:
+    if action == ActionKind.SLIDE and lifted:
         return "a slide must start with the object on the table; it is lifted (place it first)"
-    if action == "release" and previous not in ON_TABLE_HOLDING:
+    if action == ActionKind.RELEASE and previous not in ON_TABLE_HOLDING:
         return f"a release lets go of an object resting on the table; the previous segment ({previous or 'none'}) " \
                "did not put it there"
-    if action in ("transit", "approach") and held_before:
+    if action in (ActionKind.TRANSIT, ActionKind.APPROACH) and held_before:
         return f"a {action} starts with the hand free, but the object is still held (release it first)"
     return None
 

@@ -28,6 +28,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from .errors import InvalidArgumentError
+from .foliation.manifolds import ActionKind
 from .geometry import Transform, invert, rotation_angle
 from .object_model import build_object_model
 from .perception import ComPredictor, GraspPredictor, PointCloud, table_plane_from_spec
@@ -158,14 +159,14 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             say(f"plan {attempt + 1}: {plan.status.value}" + (f" ({plan.reason})" if plan.reason else ""))
             if plan.status is not PlanStatus.SOLVED:
                 return finish(RunStatus.NO_PLAN, plan.reason or plan.status.value)
-            if any(seg.action == "lift" for seg in plan.segments):
+            if any(seg.action == ActionKind.LIFT for seg in plan.segments):
                 last_lift_com = list(plan.stats.get("com_estimate", []))
             queue = list(plan.segments)
         segment = queue.pop(0)
         previous = executed[-1].action if executed else None
         robot.execute(segment)
         q = segment.path[-1].copy()
-        if not (segment.action == "release" and previous == "slide"):
+        if not (segment.action == ActionKind.RELEASE and previous == ActionKind.SLIDE):
             executed.append(segment)
             continue
         # look where the slide left the object
@@ -196,7 +197,7 @@ def _lifts_still_hold(spec: SceneSpec, scene: Scene, q: np.ndarray, pose: Transf
     from .analysis import default_com_predictor  # noqa: PLC0415
     from .grasps import holding_torques, is_high_quality  # noqa: PLC0415
 
-    lifts = [seg.grasp for seg in rest if seg.action == "lift"]
+    lifts = [seg.grasp for seg in rest if seg.action == ActionKind.LIFT]
     if not lifts:
         return True
     believed = scene.with_object(_believed_scene(spec, scene, q, pose, view).object)  # no second robot build
@@ -334,7 +335,7 @@ class RigidSimulation:
         if self._in_hand is None:  # the fingers close on the object wherever it really is
             self._in_hand = invert(grasp_pose(self.scene.robot, self._data, segment.path[0])) @ self._pose
         self._pose = grasp_pose(self.scene.robot, self._data, segment.path[-1]) @ self._in_hand
-        if segment.action == "slide" and any(self._slip):
+        if segment.action == ActionKind.SLIDE and any(self._slip):
             dx, dy = self._rng.normal(0.0, self._slip[0], 2)
             dyaw = float(self._rng.normal(0.0, self._slip[1]))
             c, s = math.cos(dyaw), math.sin(dyaw)
@@ -344,7 +345,7 @@ class RigidSimulation:
             slipped[1, 3] += dy
             self._pose = slipped
             self._in_hand = invert(grasp_pose(self.scene.robot, self._data, segment.path[-1])) @ self._pose
-        if segment.action == "place":  # it comes to rest on the table top, upright
+        if segment.action == ActionKind.PLACE:  # it comes to rest on the table top, upright
             self._pose = _resting(self._pose, self.spec.table.top_height)
 
 

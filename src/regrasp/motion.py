@@ -154,7 +154,11 @@ class MotionResult:
 
 
 @dataclass(eq=False)
-class _Manifold:
+class _Roadmap:
+    """What the planner keeps per manifold it has planned on (a foliation leaf, or a
+    user constraint's manifold): its collision world, its compiled roadmap and the
+    constraint that defines it."""
+
     checker: CollisionChecker
     prm: _lazyprm.LazyPRM
     constraint: ManifoldConstraint | UserConstraint
@@ -182,7 +186,7 @@ class MotionPlanner:
         self.settings = settings
         self.max_roadmaps = int(max_roadmaps)
         self.data = scene.make_data()
-        self._manifolds: OrderedDict[tuple, _Manifold] = OrderedDict()
+        self._manifolds: OrderedDict[tuple, _Roadmap] = OrderedDict()
         self._template: CollisionChecker | None = None
 
     def _fresh_checker(self) -> CollisionChecker:
@@ -203,7 +207,7 @@ class MotionPlanner:
 
     def _manifold(self, key: tuple, constraint: ManifoldConstraint | UserConstraint, *, held: ObjectSpec | None,
                   grasp: Transform | None, object_pose: Transform | None, situation: Situation,
-                  opening_m: float | None) -> tuple[_Manifold, bool]:
+                  opening_m: float | None) -> tuple[_Roadmap, bool]:
         found = self._manifolds.get(key)
         if found is not None:
             self._manifolds.move_to_end(key)
@@ -235,7 +239,7 @@ class MotionPlanner:
                                    support=support)
         else:
             prm.set_constraint(_lazyprm.USER, user=constraint)
-        manifold = _Manifold(checker=checker, prm=prm, constraint=constraint)
+        manifold = _Roadmap(checker=checker, prm=prm, constraint=constraint)
         self._manifolds[key] = manifold
         while len(self._manifolds) > self.max_roadmaps:
             self._manifolds.popitem(last=False)
@@ -360,7 +364,7 @@ class MotionPlanner:
         return check_path(self.scene, path, constraint=constraint, checker=manifold.checker,
                           max_step=self.settings.max_step)
 
-    def _endpoint_problem(self, manifold: _Manifold, q: np.ndarray, name: str) -> str | None:
+    def _endpoint_problem(self, manifold: _Roadmap, q: np.ndarray, name: str) -> str | None:
         robot = self.scene.robot
         try:
             robot.check_vector(q, name)

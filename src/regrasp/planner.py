@@ -470,7 +470,7 @@ class _Run:
     def better(best: Plan | None, plan: Plan) -> Plan:
         """The plan with fewer segments, then shorter slides (joint-space path length)."""
         def key(p: Plan) -> tuple[int, float]:
-            slides = sum(float(np.abs(np.diff(s.path, axis=0)).sum()) for s in p.segments if s.action == "slide")
+            slides = sum(float(np.abs(np.diff(s.path, axis=0)).sum()) for s in p.segments if s.action is ActionKind.SLIDE)
             return len(p.segments), slides
         return plan if best is None or key(plan) < key(best) else best
 
@@ -574,43 +574,35 @@ class _Run:
         item = inter.at(action.grasp_id, action.from_placement)
         limit = min(self.settings.motion_time_limit_s, max(self.remaining(), 1e-3))
         seed = int(self.rng.integers(2**31))
-        if action.kind is ActionKind.APPROACH:
-            return Segment(mode="regrasp", action="approach", holding=False, path=item.approach,
-                           object_pose=placement, grasp=grasp), False
-        if action.kind is ActionKind.RELEASE:
-            return Segment(mode="regrasp", action="release", holding=False, path=item.approach[::-1].copy(),
-                           object_pose=placement, grasp=grasp), False
-        if action.kind is ActionKind.LIFT:
-            return Segment(mode="transfer", action="lift", holding=True, path=item.lift, object_pose=None,
-                           grasp=grasp), False
+        kind = action.kind
+        if kind is ActionKind.APPROACH:
+            return _segment(kind, item.approach, placement, grasp), False
+        if kind is ActionKind.RELEASE:
+            return _segment(kind, item.approach[::-1].copy(), placement, grasp), False
+        if kind is ActionKind.LIFT:
+            return _segment(kind, item.lift, None, grasp), False
         self.motion_queries += 1
-        if action.kind is ActionKind.TRANSIT:
-            result = self.motion.plan(start_q, goal_q, object_pose=placement, situation=Situation.FREE,
+        foliation = kind.mode
+        if kind is ActionKind.TRANSIT:
+            result = self.motion.plan(start_q, goal_q, object_pose=placement, situation=foliation.situation,
                                       time_limit_s=limit, seed=seed)
-            mode, name, holding = "regrasp", "transit", False
-        elif action.kind is ActionKind.SLIDE:
-            # the table carries the object: the predicted COM stays over its top (inset)
-            c = ManifoldConstraint.at(ConstraintKind.SLIDE, self.scene.robot, self.data, start_q, grasp,
-                                      support=self.slide_support())
+        elif kind in (ActionKind.SLIDE, ActionKind.TRANSFER):
+            # on a slide the table carries the object: the predicted COM stays over its top (inset)
+            support = self.slide_support() if kind is ActionKind.SLIDE else None
+            c = ManifoldConstraint.at(foliation.constraint_kind, self.scene.robot, self.data, start_q, grasp,
+                                      support=support)
             result = plan_held_motion(self.motion, start_q, goal_q, c, held_object=self.scene.object,
-                                      situation=Situation.HOLDING_ON_TABLE, time_limit_s=limit, seed=seed)
-            mode, name, holding = "slide", "slide", True
-        elif action.kind is ActionKind.TRANSFER:
-            c = ManifoldConstraint.at(ConstraintKind.UPRIGHT, self.scene.robot, self.data, start_q, grasp)
-            result = plan_held_motion(self.motion, start_q, goal_q, c, held_object=self.scene.object,
-                                      situation=Situation.HOLDING_LIFTED, time_limit_s=limit, seed=seed)
-            mode, name, holding = "transfer", "transfer", True
-        else:  # pragma: no cover - ActionKind has no other member
-            raise InvalidArgumentError("action", f"unknown action kind {action.kind}")
+                                      situation=foliation.situation, time_limit_s=limit, seed=seed)
+        else:  # pragma: no cover - the MDP makes no other action
+            raise InvalidArgumentError("action", f"the task MDP makes no {kind.value} action", value=kind.value)
         if not result.solved:
-            log.debug("%s %d: %s (%s)", name, action.id, result.status.value, result.reason)
+            log.debug("%s %d: %s (%s)", kind.value, action.id, result.status.value, result.reason)
             return None, result.status in (PathStatus.INVALID_START, PathStatus.INVALID_GOAL)
-        if name == "slide" and self.slide_detour(result.path, grasp) > self.settings.max_slide_detour:
+        if kind is ActionKind.SLIDE and self.slide_detour(result.path, grasp) > self.settings.max_slide_detour:
             log.debug("slide %d: the object would travel %.2f times its distance (+5 cm): refused", action.id,
                       self.slide_detour(result.path, grasp))
             return None, False
-        return Segment(mode=mode, action=name, holding=holding, path=result.path,
-                       object_pose=None if holding else placement, grasp=grasp if holding else None), False
+        return _segment(kind, result.path, placement, grasp), False
 
     def slide_detour(self, path: np.ndarray, grasp: Transform) -> float:
         """The object's travel in the table plane over (its start-to-end distance + 5 cm)."""
@@ -629,10 +621,8 @@ class _Run:
         g, goal = last.grasp_id, inter.goal_placement
         item = inter.at(g, goal)
         grasp = inter.grasps[g]
-        return [Segment(mode="transfer", action="place", holding=True, path=item.lift[::-1].copy(),
-                        object_pose=None, grasp=grasp),
-                Segment(mode="regrasp", action="release", holding=False, path=item.approach[::-1].copy(),
-                        object_pose=inter.placements[goal], grasp=grasp)]
+        return [_segment(ActionKind.PLACE, item.lift[::-1].copy(), None, grasp),
+                _segment(ActionKind.RELEASE, item.approach[::-1].copy(), inter.placements[goal], grasp)]
 
     # ---- the direct baseline
     def direct_candidates(self, inter: IntersectionSet) -> list[tuple]:
@@ -681,13 +671,13 @@ class _Run:
                 continue
             start_pose = inter.placements[inter.start_placement]
             segments = (
-                Segment(mode="regrasp", action="transit", holding=False, path=transit.path, object_pose=start_pose, grasp=None),
-                Segment(mode="regrasp", action="approach", holding=False, path=item.approach, object_pose=start_pose, grasp=grasp),
-                Segment(mode="transfer", action="lift", holding=True, path=lift, object_pose=None, grasp=grasp),
-                Segment(mode="transfer", action="transfer", holding=True, path=carry.path, object_pose=None, grasp=grasp),
-                Segment(mode="transfer", action="place", holding=True, path=drop[::-1].copy(), object_pose=None, grasp=grasp),
-                Segment(mode="regrasp", action="release", holding=False, path=goal_item.approach[::-1].copy(),
-                        object_pose=inter.placements[inter.goal_placement], grasp=grasp),
+                _segment(ActionKind.TRANSIT, transit.path, start_pose, None),
+                _segment(ActionKind.APPROACH, item.approach, start_pose, grasp),
+                _segment(ActionKind.LIFT, lift, None, grasp),
+                _segment(ActionKind.TRANSFER, carry.path, None, grasp),
+                _segment(ActionKind.PLACE, drop[::-1].copy(), None, grasp),
+                _segment(ActionKind.RELEASE, goal_item.approach[::-1].copy(), inter.placements[inter.goal_placement],
+                         grasp),
             )
             quality = "high" if inter.high_quality[item.grasp_id] else "low"
             self.stats["grasp_quality"] = quality
@@ -734,6 +724,15 @@ class _Run:
                  f" ({reason})" if reason else "")
         return Plan(scene=self.scene.name, status=status, joint_names=self.scene.robot.planning_joints,
                     segments=segments, stats=stats, reason=reason)
+
+
+def _segment(kind: ActionKind, path: np.ndarray, placement: Transform | None, grasp: Transform | None) -> Segment:
+    """The plan segment of one motion: its mode and `holding` are the action's; a held
+    object moves with the grasp, a resting one stays at `placement`."""
+    holding = kind.holding
+    return Segment(mode=kind.mode, action=kind, holding=holding, path=path,
+                   object_pose=None if holding else placement,
+                   grasp=grasp if holding or kind is not ActionKind.TRANSIT else None)
 
 
 def _rz(yaw: float) -> np.ndarray:

@@ -20,13 +20,14 @@ import numpy as np
 
 from ._frozen import FrozenMap, freeze_json, readonly
 from .errors import InvalidArgumentError
+from .foliation.manifolds import ActionKind, Foliation
 from .geometry import Transform, check_transform
 
-MODES: tuple[str, ...] = ("regrasp", "slide", "transfer")
-"""The foliations a segment can lie in."""
+MODES: tuple[str, ...] = tuple(f.value for f in Foliation)
+"""The foliations a segment can lie in (the `Foliation` values)."""
 
-ACTIONS: tuple[str, ...] = ("transit", "approach", "release", "slide", "lift", "transfer", "place")
-"""The motions a segment can make (FORMATS.md, "Plan")."""
+ACTIONS: tuple[str, ...] = tuple(k.value for k in ActionKind)
+"""The motions a segment can make (FORMATS.md, "Plan"; the `ActionKind` values)."""
 
 SEGMENT_FIELDS: tuple[str, ...] = ("mode", "action", "holding", "object_pose", "grasp", "path", "time_from_start")
 """Keys of a segment in a plan file; any other key is kept in `Segment.extra`."""
@@ -148,11 +149,12 @@ class Segment:
     hand); `object_pose` is the object's world pose, required while not holding (the
     object then stays there). `time_from_start` (s, one per waypoint, non-decreasing) is
     set when the plan has been timed (`regrasp.timing`). `extra` keeps fields a later
-    format version adds.
+    format version adds. `mode` and `action` may be given as their strings; they are kept
+    as the `Foliation` and `ActionKind` members (which compare and write as the strings).
     """
 
-    mode: str
-    action: str
+    mode: Foliation
+    action: ActionKind
     holding: bool
     path: np.ndarray
     object_pose: Transform | None = None
@@ -165,6 +167,8 @@ class Segment:
             raise InvalidArgumentError("mode", f"must be one of {', '.join(MODES)}", value=self.mode)
         if self.action not in ACTIONS:
             raise InvalidArgumentError("action", f"must be one of {', '.join(ACTIONS)}", value=self.action)
+        _set(self, "mode", Foliation(self.mode))
+        _set(self, "action", ActionKind(self.action))
         if not isinstance(self.holding, (bool, np.bool_)):
             raise InvalidArgumentError("holding", "must be a bool", value=self.holding)
         _set(self, "holding", bool(self.holding))

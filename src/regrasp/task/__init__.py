@@ -8,7 +8,8 @@ mode-transition-graph baseline with the same interface (`make_task_planner`).
 
 from __future__ import annotations
 
-from .elements import Action, ActionKind, Foliation, Manifold, State, StateKind
+from ..foliation.manifolds import ActionKind, Foliation, Manifold
+from .elements import Action, State, StateKind
 from .mdp import MdpSettings, TaskMdp, build_mdp
 from .mtg import MtgPlanner, MtgSettings, WeightUpdate, WeightUpdateStatus
 from .planners import PlannerKind, SequencePlanner, make_task_planner

@@ -1,7 +1,8 @@
-"""The vocabulary of the task MDP: foliations and manifolds, states and actions.
+"""The task MDP's states and actions, over the foliation model's manifolds.
 
 Plain immutable records; `regrasp.task.mdp` builds them from an intersection set and
-keeps everything that changes (success probabilities) out of them.
+keeps everything that changes (success probabilities) out of them. Foliations,
+manifolds and action kinds are `regrasp.foliation.manifolds`'s, the same the plan uses.
 """
 
 from __future__ import annotations
@@ -12,26 +13,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["KIND_CODES", "Action", "ActionKind", "Foliation", "Manifold", "State", "StateKind"]
+from ..foliation.manifolds import ActionKind, Foliation, Manifold
 
-
-class Foliation(StrEnum):
-    """The three foliations of the regrasp problem (the `mode` of a plan segment)."""
-
-    REGRASP = "regrasp"
-    SLIDE = "slide"
-    TRANSFER = "transfer"
-
-
-@dataclass(frozen=True, order=True)
-class Manifold:
-    """One leaf of a foliation: M_regrasp(placement id), M_slide(grasp id) or M_transfer(grasp id)."""
-
-    foliation: Foliation
-    co_parameter: int
-
-    def __str__(self) -> str:
-        return f"M_{self.foliation.value}({self.co_parameter})"
+__all__ = ["KIND_CODES", "Action", "State", "StateKind"]
 
 
 class StateKind(StrEnum):
@@ -42,33 +26,6 @@ class StateKind(StrEnum):
     FAILURE = "failure"
 
 
-class ActionKind(StrEnum):
-    """The motion an action stands for; the values are FORMATS.md's segment actions."""
-
-    TRANSIT = "transit"
-    APPROACH = "approach"
-    RELEASE = "release"
-    SLIDE = "slide"
-    LIFT = "lift"
-    TRANSFER = "transfer"
-
-    @property
-    def inside(self) -> bool:
-        """True for motions inside one manifold (planned by the motion planner, risky)."""
-        return self in _INSIDE
-
-    @property
-    def mode(self) -> Foliation:
-        """The foliation a plan segment of this action lies in (FORMATS.md `mode`)."""
-        return _MODE[self]
-
-
-_INSIDE = frozenset({ActionKind.TRANSIT, ActionKind.SLIDE, ActionKind.TRANSFER})
-_MODE = {
-    ActionKind.TRANSIT: Foliation.REGRASP, ActionKind.APPROACH: Foliation.REGRASP,
-    ActionKind.RELEASE: Foliation.REGRASP, ActionKind.SLIDE: Foliation.SLIDE,
-    ActionKind.LIFT: Foliation.TRANSFER, ActionKind.TRANSFER: Foliation.TRANSFER,
-}
 KIND_CODES: tuple[ActionKind, ...] = tuple(ActionKind)
 """`TaskMdp.kinds[a]` indexes this tuple (small ints keep the similarity rules vectorized)."""
 

@@ -53,7 +53,8 @@ from scipy.sparse.csgraph import breadth_first_order
 
 from ..errors import InvalidArgumentError
 from ..foliation.records import GraspAtPlacement, IntersectionSet
-from .elements import KIND_CODES, Action, ActionKind, Foliation, Manifold, State, StateKind
+from ..foliation.manifolds import ActionKind, Foliation, Manifold
+from .elements import KIND_CODES, Action, State, StateKind
 from .shaping import RewardShaping, SlideShaping
 
 log = logging.getLogger(__name__)
@@ -61,8 +62,7 @@ log = logging.getLogger(__name__)
 _INSIDE = frozenset(k for k in ActionKind if k.inside)
 
 __all__ = [
-    "KIND_CODES", "Action", "ActionKind", "Foliation", "Manifold", "MdpSettings", "RewardShaping", "SlideShaping",
-    "State", "StateKind", "TaskMdp", "build_mdp",
+    "MdpSettings", "TaskMdp", "build_mdp",
 ]
 
 

@@ -30,7 +30,8 @@ import numpy as np
 
 from ..errors import InvalidArgumentError
 from ..foliation.records import IntersectionSet
-from .mdp import Action, MdpSettings, TaskMdp, build_mdp
+from .elements import Action
+from .mdp import MdpSettings, TaskMdp, build_mdp
 from .sequence import PlannerStats, SequenceStatus, TaskSequence
 
 log = logging.getLogger(__name__)

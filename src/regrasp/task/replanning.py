@@ -31,7 +31,9 @@ import numpy as np
 from ..errors import InvalidArgumentError
 from ..foliation.records import IntersectionSet
 from ..geometry import yaw_of
-from .mdp import KIND_CODES, Action, ActionKind, MdpSettings, TaskMdp, build_mdp
+from ..foliation.manifolds import ActionKind
+from .elements import KIND_CODES, Action
+from .mdp import MdpSettings, TaskMdp, build_mdp
 from .sequence import PlannerStats, SequenceStatus, TaskSequence
 from .value_iteration import (ValueIterationSettings, ValueResult, most_likely_sequence, task_sequence,
                               value_iteration)

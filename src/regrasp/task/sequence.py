@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import StrEnum
 
-from .mdp import Action
+from .elements import Action
 
 __all__ = ["PlannerStats", "SequenceStatus", "TaskSequence"]
 

@@ -17,7 +17,8 @@ import numpy as np
 from ..errors import InvalidArgumentError
 from ..foliation.records import IntersectionSet
 from ..geometry import wrap_angle, yaw_of
-from .elements import Action, ActionKind
+from ..foliation.manifolds import ActionKind
+from .elements import Action
 
 __all__ = ["CombinedShaping", "LiftTorqueShaping", "RewardShaping", "SlideShaping"]
 
