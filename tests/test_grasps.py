@@ -16,7 +16,8 @@ from regrasp.grasps import (AntipodalGraspPredictor, AntipodalSettings, contact_
                             flipped, holding_torques, is_high_quality, pad_contact_points, rank_grasps)
 from regrasp.perception import (Grasps, GripperGeometry, PointCloud, TableCompletionComPredictor,
                                 table_plane_from_spec, true_center_of_mass, world_to_object)
-from regrasp.sensing import _shape_mesh, default_camera_pose, simulate_depth_camera
+from regrasp.meshes import shape_mesh
+from regrasp.sensing import default_camera_pose, simulate_depth_camera
 from regrasp.specs import Box, Cylinder, ObjectSpec, Part
 
 G = 9.81
@@ -141,7 +142,7 @@ def predicted():
 
 
 def _object_mesh(obj: ObjectSpec) -> trimesh.Trimesh:
-    return trimesh.util.concatenate([_shape_mesh(p.shape, p.pose, "part") for p in obj.parts])
+    return trimesh.util.concatenate([shape_mesh(p.shape, p.pose, "part") for p in obj.parts])
 
 
 def truly_antipodal(grasps: Grasps, obj: ObjectSpec, depths, max_width: float) -> np.ndarray:

@@ -14,7 +14,8 @@ from regrasp.geometry import pose_from_xyz_rpy
 from regrasp.object_model import ObjectModelSettings, build_object_model, height_map_mesh
 from regrasp.perception import CompletedShape, PointCloud, table_plane_from_spec
 from regrasp.scene import Scene
-from regrasp.sensing import _shape_mesh, simulate_depth_camera
+from regrasp.meshes import shape_mesh
+from regrasp.sensing import simulate_depth_camera
 from regrasp.specs import TriangleMesh
 
 from conftest import shared_path
@@ -33,7 +34,7 @@ def _model(name: str, seed: int = 0):
 
 
 def _true_mesh(obj) -> trimesh.Trimesh:
-    return trimesh.util.concatenate([_shape_mesh(p.shape, p.pose, "part") for p in obj.parts])
+    return trimesh.util.concatenate([shape_mesh(p.shape, p.pose, "part") for p in obj.parts])
 
 
 @pytest.mark.parametrize("name", SCENES)

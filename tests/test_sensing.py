@@ -11,7 +11,8 @@ import trimesh
 from _perception_fixtures import SAMPLE_SCENES, load_sample_scene
 from regrasp.errors import InvalidArgumentError
 from regrasp.geometry import pose_from_xyz_rpy
-from regrasp.sensing import (DEFAULT_HEAD_EYE, DepthCamera, _shape_mesh, default_camera_pose, link_to_optical,
+from regrasp.meshes import shape_mesh
+from regrasp.sensing import (DEFAULT_HEAD_EYE, DepthCamera, default_camera_pose, link_to_optical,
                              look_at, simulate_depth_camera)
 from regrasp.specs import Box, GripperSpec, ObjectSpec, Obstacle, Part, RobotSpec, SceneSpec, TableSpec
 
@@ -112,7 +113,7 @@ def test_the_head_camera_sees_each_sample_object(sample_observations, name):
     full_set = {tuple(p) for p in np.round(full.points, 9)}
     assert all(tuple(p) in full_set for p in np.round(obj.points[::50], 9))
     # its points lie on the true object, within the depth noise (1 mm, 5 sigma)
-    mesh = trimesh.util.concatenate([_shape_mesh(p.shape, scene.object.start @ p.pose, "p")
+    mesh = trimesh.util.concatenate([shape_mesh(p.shape, scene.object.start @ p.pose, "p")
                                      for p in scene.object.parts])
     _, dist, _ = trimesh.proximity.closest_point(mesh, obj.points[::10])
     assert np.max(dist) < 0.005

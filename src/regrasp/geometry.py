@@ -181,3 +181,25 @@ def check_transform(value: object, name: str) -> Transform:
     if not np.max(np.abs(arr[3] - (0.0, 0.0, 0.0, 1.0))) <= RIGID_TOL:
         raise InvalidArgumentError(name, "bottom row must be [0, 0, 0, 1]", value=arr[3].tolist())
     return arr
+
+
+def readonly_transform(value: object, name: str) -> Transform:
+    """`check_transform`'s answer made read-only: a pose a frozen record keeps."""
+    arr = check_transform(value, name)
+    arr.setflags(write=False)
+    return arr
+
+
+def finite_array(value: object, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
+    """A read-only float64 copy of `value`, checked for shape (None = any) and finiteness."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidArgumentError(name, f"is not a numeric array ({exc})") from None
+    if arr.ndim != len(shape) or any(s is not None and s != d for s, d in zip(shape, arr.shape, strict=True)):
+        want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
+        raise InvalidArgumentError(name, f"must have shape {want}", value=arr.shape)
+    if not np.all(np.isfinite(arr)):
+        raise InvalidArgumentError(name, "contains NaN or infinite values")
+    arr.setflags(write=False)
+    return arr

@@ -26,9 +26,8 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from .errors import InvalidArgumentError
-from .geometry import Transform
-from .perception import (GRAVITY_M_S2, CompletedShape, Grasps, GripperGeometry, Plane, PointCloud,
-                         _finite_array, _pose, complete_on_table)
+from .geometry import Transform, finite_array, readonly_transform
+from .perception import GRAVITY_M_S2, CompletedShape, Grasps, GripperGeometry, Plane, PointCloud, complete_on_table
 
 log = logging.getLogger(__name__)
 
@@ -65,11 +64,11 @@ def holding_torques(grasp_poses: np.ndarray, com_object: np.ndarray, mass_kg: fl
     poses = np.asarray(grasp_poses, dtype=float)
     if poses.size == 0:
         return np.zeros(0)
-    poses = _finite_array("grasp_poses", poses.reshape(-1, 4, 4) if poses.ndim == 2 else poses, (None, 4, 4))
-    com = _finite_array("com_object", com_object, (3,))
+    poses = finite_array(poses.reshape(-1, 4, 4) if poses.ndim == 2 else poses, "grasp_poses", (None, 4, 4))
+    com = finite_array(com_object, "com_object", (3,))
     if not (math.isfinite(mass_kg) and mass_kg >= 0):
         raise InvalidArgumentError("mass_kg", "must be a non-negative mass (kg)", value=mass_kg)
-    rot = np.eye(3) if object_pose is None else _pose("object_pose", object_pose)[:3, :3]
+    rot = np.eye(3) if object_pose is None else readonly_transform(object_pose, "object_pose")[:3, :3]
     axis = poses[:, :3, 1] @ rot.T                     # a, world
     lever = np.cross(axis, _Z)                         # a × ẑ
     offset = (com - poses[:, :3, 3]) @ rot.T           # c − p, world (translation cancels)
@@ -96,7 +95,7 @@ def pad_contact_points(grasp_poses: np.ndarray, surface_object: np.ndarray, grip
     """
     geom = gripper or GripperGeometry()
     poses = np.asarray(grasp_poses, dtype=float).reshape(-1, 4, 4)
-    pts = _finite_array("surface_object", surface_object, (None, 3))
+    pts = finite_array(surface_object, "surface_object", (None, 3))
     out = np.full((len(poses), 3), np.nan)
     x_lo, x_hi = geom.finger_tip_x_m - geom.finger_length_m, geom.finger_tip_x_m
     half_z = 0.5 * geom.finger_height_m

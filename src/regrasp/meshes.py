@@ -12,10 +12,16 @@ from __future__ import annotations
 import logging
 import warnings
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .errors import InvalidArgumentError
+from .geometry import Transform
+from .specs import Box, Cylinder, Mesh, Shape, Sphere, TriangleMesh
+
+if TYPE_CHECKING:
+    import trimesh
 
 log = logging.getLogger(__name__)
 
@@ -77,3 +83,28 @@ def load_mesh(path: str, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)) ->
     vertices.setflags(write=False)
     faces.setflags(write=False)
     return vertices, faces
+
+
+def shape_mesh(shape: Shape, pose: Transform, name: str) -> trimesh.Trimesh:
+    """A triangle mesh of `shape` placed at `pose` (world, m); `name` names the shape in errors."""
+    import trimesh  # noqa: PLC0415 - only where meshes are built
+
+    if isinstance(shape, Box):
+        mesh = trimesh.creation.box(extents=shape.size)
+    elif isinstance(shape, Cylinder):
+        mesh = trimesh.creation.cylinder(radius=shape.radius, height=shape.length, sections=64)
+    elif isinstance(shape, Sphere):
+        mesh = trimesh.creation.icosphere(subdivisions=3, radius=shape.radius)
+    elif isinstance(shape, Mesh):
+        try:
+            mesh = trimesh.load(str(shape.file), force="mesh")
+        except Exception as exc:  # trimesh raises many types for unreadable files
+            raise InvalidArgumentError(f"{name}.file", f"cannot be loaded as a mesh ({exc})",
+                                       value=str(shape.file)) from None
+        mesh.apply_transform(np.diag([*np.broadcast_to(shape.scale, 3), 1.0]))
+    elif isinstance(shape, TriangleMesh):
+        mesh = trimesh.Trimesh(vertices=np.array(shape.vertices), faces=np.array(shape.faces), process=False)
+    else:
+        raise InvalidArgumentError(name, "unknown shape type", value=type(shape).__name__)
+    mesh.apply_transform(pose)
+    return mesh

@@ -42,7 +42,7 @@ from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError
 
 from .errors import InvalidArgumentError
-from .geometry import Transform, check_transform, invert
+from .geometry import Transform, finite_array, invert, readonly_transform
 from .specs import Box, Cylinder, Mesh, ObjectSpec, Sphere, TableSpec, TriangleMesh
 
 log = logging.getLogger(__name__)
@@ -67,30 +67,6 @@ __all__ = [
 ]
 
 
-# ----------------------------------------------------------------------------- validation
-
-
-def _finite_array(name: str, value: object, shape: tuple[int | None, ...]) -> np.ndarray:
-    """A read-only float64 copy of `value`, checked for shape (None = any) and finiteness."""
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidArgumentError(name, f"is not a numeric array ({exc})") from None
-    if arr.ndim != len(shape) or any(s is not None and s != d for s, d in zip(shape, arr.shape, strict=True)):
-        want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
-        raise InvalidArgumentError(name, f"must have shape {want}", value=arr.shape)
-    if not np.all(np.isfinite(arr)):
-        raise InvalidArgumentError(name, "contains NaN or infinite values")
-    arr.setflags(write=False)
-    return arr
-
-
-def _pose(name: str, value: object) -> np.ndarray:
-    pose = check_transform(value, name)
-    pose.setflags(write=False)
-    return pose
-
-
 # ----------------------------------------------------------------------------- data types
 
 
@@ -102,8 +78,8 @@ class Plane:
     normal: np.ndarray
 
     def __post_init__(self) -> None:
-        point = _finite_array("point", self.point, (3,))
-        normal = np.array(_finite_array("normal", self.normal, (3,)))
+        point = finite_array(self.point, "point", (3,))
+        normal = np.array(finite_array(self.normal, "normal", (3,)))
         norm = float(np.linalg.norm(normal))
         if norm < 1e-9:
             raise InvalidArgumentError("normal", "must be non-zero", value=normal.tolist())
@@ -138,15 +114,15 @@ class PointCloud:
     object_pose: Transform | None = None
 
     def __post_init__(self) -> None:
-        points = _finite_array("points", self.points, (None, 3))
+        points = finite_array(self.points, "points", (None, 3))
         object.__setattr__(self, "points", points)
         if self.normals is not None:
-            normals = _finite_array("normals", self.normals, (len(points), 3))
+            normals = finite_array(self.normals, "normals", (len(points), 3))
             object.__setattr__(self, "normals", normals)
         if self.camera_pose is not None:
-            object.__setattr__(self, "camera_pose", _pose("camera_pose", self.camera_pose))
+            object.__setattr__(self, "camera_pose", readonly_transform(self.camera_pose, "camera_pose"))
         if self.object_pose is not None:
-            object.__setattr__(self, "object_pose", _pose("object_pose", self.object_pose))
+            object.__setattr__(self, "object_pose", readonly_transform(self.object_pose, "object_pose"))
 
     def __len__(self) -> int:
         return int(self.points.shape[0])
@@ -171,10 +147,10 @@ class Grasps:
         poses = np.asarray(self.poses, dtype=float)
         if poses.size == 0:
             poses = poses.reshape(0, 4, 4)
-        poses = _finite_array("poses", poses, (None, 4, 4))
+        poses = finite_array(poses, "poses", (None, 4, 4))
         k = len(poses)
-        widths = _finite_array("widths", np.asarray(self.widths, dtype=float).reshape(-1), (k,))
-        scores = _finite_array("scores", np.asarray(self.scores, dtype=float).reshape(-1), (k,))
+        widths = finite_array(np.asarray(self.widths, dtype=float).reshape(-1), "widths", (k,))
+        scores = finite_array(np.asarray(self.scores, dtype=float).reshape(-1), "scores", (k,))
         if np.any(widths < 0):
             raise InvalidArgumentError("widths", "must be non-negative")
         if np.any((scores < 0) | (scores > 1)):
@@ -199,13 +175,13 @@ class Grasps:
     def from_world(cls, world_poses: np.ndarray, object_pose: Transform, widths: np.ndarray,
                    scores: np.ndarray) -> Grasps:
         """Grasps from world-frame grasp poses (K,4,4) of an object observed at `object_pose`."""
-        t_obj_world = invert(_pose("object_pose", object_pose))
+        t_obj_world = invert(readonly_transform(object_pose, "object_pose"))
         poses = np.einsum("ij,kjl->kil", t_obj_world, np.asarray(world_poses, dtype=float).reshape(-1, 4, 4))
         return cls(poses, widths, scores)
 
     def in_world(self, object_pose: Transform) -> np.ndarray:
         """World poses (K,4,4) of the grasp frames with the object at `object_pose`."""
-        return np.einsum("ij,kjl->kil", _pose("object_pose", object_pose), self.poses)
+        return np.einsum("ij,kjl->kil", readonly_transform(object_pose, "object_pose"), self.poses)
 
     def take(self, index: np.ndarray) -> Grasps:
         """The grasps at the given indices or boolean mask, in that order."""
@@ -214,8 +190,8 @@ class Grasps:
 
 def world_to_object(point_world: np.ndarray, object_pose: Transform) -> np.ndarray:
     """A world point (3,) expressed in the object frame of an object at `object_pose`."""
-    p = _finite_array("point_world", point_world, (3,))
-    t: np.ndarray = invert(_pose("object_pose", object_pose))
+    p = finite_array(point_world, "point_world", (3,))
+    t: np.ndarray = invert(readonly_transform(object_pose, "object_pose"))
     return t[:3, :3] @ p + t[:3, 3]
 
 
@@ -333,14 +309,14 @@ def grasps_from_contact_graspnet(cgn_poses_cam: np.ndarray, scores: np.ndarray, 
     object frame. Grasps wider than the gripper's `max_grasp_width_m` are dropped;
     scores are clipped to [0, 1]."""
     gripper = gripper or GripperGeometry()
-    cgn = _finite_array("cgn_poses_cam", np.asarray(cgn_poses_cam, dtype=float).reshape(-1, 4, 4), (None, 4, 4))
+    cgn = finite_array(np.asarray(cgn_poses_cam, dtype=float).reshape(-1, 4, 4), "cgn_poses_cam", (None, 4, 4))
     k = len(cgn)
-    widths_v = _finite_array("widths", np.asarray(widths, dtype=float).reshape(-1), (k,))
-    scores_v = np.clip(_finite_array("scores", np.asarray(scores, dtype=float).reshape(-1), (k,)), 0.0, 1.0)
+    widths_v = finite_array(np.asarray(widths, dtype=float).reshape(-1), "widths", (k,))
+    scores_v = np.clip(finite_array(np.asarray(scores, dtype=float).reshape(-1), "scores", (k,)), 0.0, 1.0)
     cgn_to_fetch = np.eye(4)
     cgn_to_fetch[:3, :3] = [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]  # columns: e_z, e_x, e_y
     cgn_to_fetch[2, 3] = gripper_depth_m
-    world = np.einsum("ij,kjl->kil", _pose("camera_pose", camera_pose), cgn @ cgn_to_fetch)
+    world = np.einsum("ij,kjl->kil", readonly_transform(camera_pose, "camera_pose"), cgn @ cgn_to_fetch)
     keep = widths_v <= gripper.max_grasp_width_m
     return Grasps.from_world(world[keep], object_pose, widths_v[keep], scores_v[keep])
 
@@ -629,7 +605,7 @@ class OracleComPredictor:
 
     def __init__(self, true_com_world: np.ndarray, sigma_m: float = 0.005, *,
                  rng: np.random.Generator) -> None:
-        self.true_com_world = _finite_array("true_com_world", true_com_world, (3,))
+        self.true_com_world = finite_array(true_com_world, "true_com_world", (3,))
         if not (math.isfinite(sigma_m) and sigma_m >= 0):
             raise InvalidArgumentError("sigma_m", "must be a non-negative length (m)", value=sigma_m)
         if not isinstance(rng, np.random.Generator):

@@ -26,8 +26,8 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 from .errors import InvalidArgumentError
-from .geometry import Transform, yaw_of
-from .perception import Plane, PointCloud, _finite_array, complete_on_table
+from .geometry import Transform, finite_array, yaw_of
+from .perception import Plane, PointCloud, complete_on_table
 from .specs import Box, Cylinder, Mesh, ObjectSpec, Obstacle, SceneSpec, Sphere, TableSpec, TriangleMesh
 
 log = logging.getLogger(__name__)
@@ -69,8 +69,8 @@ class Footprint:
     height_m: float
 
     def __post_init__(self) -> None:
-        lo = _finite_array("min_xy", self.min_xy, (2,))
-        hi = _finite_array("max_xy", self.max_xy, (2,))
+        lo = finite_array(self.min_xy, "min_xy", (2,))
+        hi = finite_array(self.max_xy, "max_xy", (2,))
         if np.any(hi < lo):
             raise InvalidArgumentError("max_xy", "must not be below min_xy", value=(lo.tolist(), hi.tolist()))
         if not (math.isfinite(self.height_m) and self.height_m > 0):
@@ -110,11 +110,11 @@ def footprint_from_cloud(object_cloud: PointCloud, table_plane: Plane, *, cell_m
 
 def footprint_from_object(obj: ObjectSpec) -> Footprint:
     """The true footprint from the object's parts (for checkers, simulators and tests)."""
-    from .sensing import _shape_mesh
+    from .meshes import shape_mesh
 
     if not obj.parts:
         raise InvalidArgumentError("obj.parts", "must contain at least one part")
-    verts = np.concatenate([_shape_mesh(p.shape, p.pose, f"obj.parts[{i}].shape").vertices
+    verts = np.concatenate([shape_mesh(p.shape, p.pose, f"obj.parts[{i}].shape").vertices
                             for i, p in enumerate(obj.parts)])
     return Footprint(min_xy=tuple(verts[:, :2].min(axis=0)), max_xy=tuple(verts[:, :2].max(axis=0)),
                      height_m=float(verts[:, 2].max()))
@@ -168,9 +168,9 @@ def obstacle_footprints(obstacles: Sequence[Obstacle]) -> tuple[ObstacleFootprin
             out.append(ObstacleFootprint(ob.name, _hull_2d(pts[:, :2]), float(world_c[2] - r), float(world_c[2] + r)))
             continue
         elif isinstance(shape, (Mesh, TriangleMesh)):
-            from .sensing import _shape_mesh
+            from .meshes import shape_mesh
 
-            local = np.asarray(_shape_mesh(shape, np.eye(4), f"obstacles[{i}].shape").vertices, dtype=float)
+            local = np.asarray(shape_mesh(shape, np.eye(4), f"obstacles[{i}].shape").vertices, dtype=float)
         else:
             raise InvalidArgumentError(f"obstacles[{i}].shape", "unknown shape type", value=type(shape).__name__)
         world = local @ ob.pose[:3, :3].T + ob.pose[:3, 3]
@@ -228,7 +228,7 @@ def placements_clear(poses: np.ndarray, footprint: Footprint, table: TableSpec,
     `com_object` (3,) is the predicted COM in the object frame (default: the
     footprint's centre); it must lie over the table top inset by `com_margin_m` (m).
     """
-    poses = _finite_array("poses", np.asarray(poses, dtype=float).reshape(-1, 4, 4), (None, 4, 4))
+    poses = finite_array(np.asarray(poses, dtype=float).reshape(-1, 4, 4), "poses", (None, 4, 4))
     if not (math.isfinite(clearance_m) and clearance_m >= 0):
         raise InvalidArgumentError("clearance_m", "must be a non-negative length (m)", value=clearance_m)
     if not math.isfinite(edge_margin_m):
@@ -243,7 +243,7 @@ def placements_clear(poses: np.ndarray, footprint: Footprint, table: TableSpec,
     centre, axes, half = _table_frame(table)
     in_table = (rects - centre) @ axes.T                                    # (K,4,2) table coords
     ok = np.all(np.abs(in_table) <= half - edge_margin_m, axis=(1, 2))
-    com_xy = footprint.centre_xy if com_object is None else _finite_array("com_object", com_object, (3,))[:2]
+    com_xy = footprint.centre_xy if com_object is None else finite_array(com_object, "com_object", (3,))[:2]
     com_world = np.einsum("kij,j->ki", rot2, com_xy) + trans2
     ok &= np.all(np.abs((com_world - centre) @ axes.T) <= half - com_margin_m, axis=1)
     bottom = poses[:, 2, 3]

@@ -25,8 +25,9 @@ import numpy as np
 import trimesh
 
 from .errors import InvalidArgumentError
-from .geometry import Transform
-from .perception import PointCloud, _finite_array, _pose
+from .geometry import Transform, finite_array, readonly_transform
+from .meshes import shape_mesh
+from .perception import PointCloud
 from .specs import Box, Cylinder, Mesh, SceneSpec, Shape, Sphere, TriangleMesh
 
 log = logging.getLogger(__name__)
@@ -97,9 +98,9 @@ class DepthCamera:
 
 def look_at(eye: Sequence[float], target: Sequence[float], up: Sequence[float] = (0.0, 0.0, 1.0)) -> Transform:
     """Optical-frame camera pose at `eye` looking at `target` (world, m), image up ≈ `up`."""
-    eye_v = _finite_array("eye", eye, (3,))
-    target_v = _finite_array("target", target, (3,))
-    up_v = _finite_array("up", up, (3,))
+    eye_v = finite_array(eye, "eye", (3,))
+    target_v = finite_array(target, "target", (3,))
+    up_v = finite_array(up, "up", (3,))
     z = target_v - eye_v
     if np.linalg.norm(z) < 1e-9:
         raise InvalidArgumentError("target", "must differ from eye", value=target_v.tolist())
@@ -116,7 +117,7 @@ def look_at(eye: Sequence[float], target: Sequence[float], up: Sequence[float] =
 def link_to_optical(link_pose: Transform) -> Transform:
     """Optical-frame pose (z forward, x right, y down) of a ROS camera link pose
     (x forward, y left, z up), e.g. ``head_camera_link`` → its optical frame."""
-    link = _pose("link_pose", link_pose)
+    link = readonly_transform(link_pose, "link_pose")
     rot = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
     out = np.array(link)
     out[:3, :3] = link[:3, :3] @ rot
@@ -139,33 +140,11 @@ def default_camera_pose(target: Sequence[float], head_camera_pose: Transform | N
             return link_to_optical(head_camera_pose)
         if frame != "optical":
             raise InvalidArgumentError("frame", "must be 'optical' or 'link'", value=frame)
-        return np.array(_pose("head_camera_pose", head_camera_pose))
+        return np.array(readonly_transform(head_camera_pose, "head_camera_pose"))
     return look_at(eye, target)
 
 
 # ----------------------------------------------------------------------------- scene mesh
-
-
-def _shape_mesh(shape: Shape, pose: Transform, name: str) -> trimesh.Trimesh:
-    if isinstance(shape, Box):
-        mesh = trimesh.creation.box(extents=shape.size)
-    elif isinstance(shape, Cylinder):
-        mesh = trimesh.creation.cylinder(radius=shape.radius, height=shape.length, sections=64)
-    elif isinstance(shape, Sphere):
-        mesh = trimesh.creation.icosphere(subdivisions=3, radius=shape.radius)
-    elif isinstance(shape, Mesh):
-        try:
-            mesh = trimesh.load(str(shape.file), force="mesh")
-        except Exception as exc:  # trimesh raises many types for unreadable files
-            raise InvalidArgumentError(f"{name}.file", f"cannot be loaded as a mesh ({exc})",
-                                       value=str(shape.file)) from None
-        mesh.apply_transform(np.diag([*np.broadcast_to(shape.scale, 3), 1.0]))
-    elif isinstance(shape, TriangleMesh):
-        mesh = trimesh.Trimesh(vertices=np.array(shape.vertices), faces=np.array(shape.faces), process=False)
-    else:
-        raise InvalidArgumentError(name, "unknown shape type", value=type(shape).__name__)
-    mesh.apply_transform(pose)
-    return mesh
 
 
 @dataclass(frozen=True, eq=False)
@@ -183,20 +162,20 @@ def scene_mesh(scene: SceneSpec, object_pose: Transform | None = None) -> SceneM
     pose = scene.object.start if object_pose is None else object_pose
     if pose is None:
         raise InvalidArgumentError("object_pose", "is required when the scene's object has no start pose")
-    pose = _pose("object_pose", pose)
-    parts: list[trimesh.Trimesh] = [_shape_mesh(Box(size=scene.table.size), scene.table.pose, "scene.table")]
+    pose = readonly_transform(pose, "object_pose")
+    parts: list[trimesh.Trimesh] = [shape_mesh(Box(size=scene.table.size), scene.table.pose, "scene.table")]
     labels = [TABLE_LABEL]
     for i, obstacle in enumerate(scene.obstacles):
-        parts.append(_shape_mesh(obstacle.shape, obstacle.pose, f"scene.obstacles[{i}].shape"))
+        parts.append(shape_mesh(obstacle.shape, obstacle.pose, f"scene.obstacles[{i}].shape"))
         labels.append(i)
     for i, part in enumerate(scene.object.parts):
-        parts.append(_shape_mesh(part.shape, pose @ part.pose, f"scene.object.parts[{i}].shape"))
+        parts.append(shape_mesh(part.shape, pose @ part.pose, f"scene.object.parts[{i}].shape"))
         labels.append(OBJECT_LABEL)
     face_labels = np.repeat(np.array(labels, dtype=np.int64), [len(m.faces) for m in parts])
     return SceneMesh(trimesh.util.concatenate(parts), face_labels, pose)
 
 
-def _cast_first(mesh: trimesh.Trimesh, origin: np.ndarray, unit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def cast_first(mesh: trimesh.Trimesh, origin: np.ndarray, unit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """First hit of each ray from `origin` along `unit` (N,3): triangle index (-1: miss)
     and distance (m). Uses Embree when embreex is installed, else trimesh's caster."""
     try:
@@ -242,13 +221,13 @@ def render(mesh: SceneMesh, camera_pose: Transform, rng: np.random.Generator, *,
     Normals are the hit triangles' normals, turned to face the camera. Noise is drawn
     from `rng` only, so the same generator state gives the same clouds.
     """
-    cam = _pose("camera_pose", camera_pose)
+    cam = readonly_transform(camera_pose, "camera_pose")
     if not isinstance(rng, np.random.Generator):
         raise InvalidArgumentError("rng", "must be a numpy.random.Generator", value=type(rng).__name__)
     dirs_cam = camera.ray_directions()
     dirs = dirs_cam @ cam[:3, :3].T
     unit = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
-    tri_all, dist_all = _cast_first(mesh.mesh, cam[:3, 3], unit)
+    tri_all, dist_all = cast_first(mesh.mesh, cam[:3, 3], unit)
     n_px = camera.width_px * camera.height_px
     depth = np.full(n_px, np.nan)
     labels = np.full(n_px, NO_HIT_LABEL, dtype=np.int64)

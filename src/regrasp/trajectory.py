@@ -21,7 +21,7 @@ import numpy as np
 from ._frozen import FrozenMap, freeze_json, readonly
 from .errors import InvalidArgumentError
 from .foliation.manifolds import ActionKind, Foliation
-from .geometry import Transform, check_transform
+from .geometry import Transform, readonly_transform
 
 MODES: tuple[str, ...] = tuple(f.value for f in Foliation)
 """The foliations a segment can lie in (the `Foliation` values)."""
@@ -89,11 +89,7 @@ def _waypoints(path: Any, name: str, *, width: int | None = None, min_rows: int 
 
 
 def _pose(value: Any, name: str) -> Transform | None:
-    if value is None:
-        return None
-    arr = check_transform(value, name)
-    arr.setflags(write=False)
-    return arr
+    return None if value is None else readonly_transform(value, name)
 
 
 def _joint_names(names: Any) -> tuple[str, ...]:

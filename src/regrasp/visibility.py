@@ -21,7 +21,7 @@ from scipy import ndimage
 
 from .geometry import Transform
 from .object_model import ObjectModel
-from .sensing import TABLE_LABEL, _cast_first, scene_mesh
+from .sensing import TABLE_LABEL, cast_first, scene_mesh
 from .specs import SceneSpec
 
 __all__ = ["Occlusion", "occlusion", "PARTIAL_MIN_M"]
@@ -88,7 +88,7 @@ def occlusion(spec: SceneSpec, model: ObjectModel, camera_pose: Transform) -> Oc
     for target in points:
         ray = target - eye
         length = np.linalg.norm(ray, axis=1)
-        tri, dist = _cast_first(env.mesh, eye, ray / length[:, None])
+        tri, dist = cast_first(env.mesh, eye, ray / length[:, None])
         blocked = (tri >= 0) & (dist < length - 0.01)
         labels = np.where(tri >= 0, env.face_labels[np.maximum(tri, 0)], TABLE_LABEL)
         by_obstacle = blocked & (labels >= 0)

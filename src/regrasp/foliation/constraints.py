@@ -209,9 +209,9 @@ def _support(part: Part, direction: np.ndarray) -> tuple[float, float]:
 
 @lru_cache(maxsize=256)
 def _part_mesh(part: Part):  # -> trimesh.Trimesh (imported lazily)
-    from ..sensing import _shape_mesh  # noqa: PLC0415 - trimesh only where it is needed
+    from ..meshes import shape_mesh
 
-    return _shape_mesh(part.shape, part.pose, "part.shape")
+    return shape_mesh(part.shape, part.pose, "part.shape")
 
 
 def _slab_extent(part: Part, origin: np.ndarray, slabs: tuple[tuple[np.ndarray, float], ...],
