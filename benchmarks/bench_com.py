@@ -33,7 +33,7 @@ from regrasp.learning.network import ComNetwork  # noqa: E402
 from regrasp.learning.predictor import LearnedComPredictor  # noqa: E402
 from regrasp.perception import TableCompletionComPredictor, table_plane_from_spec, true_center_of_mass  # noqa: E402
 from regrasp.scene import Scene  # noqa: E402
-from regrasp.sensing import simulate_depth_camera  # noqa: E402
+from regrasp.perception.camera import simulate_depth_camera  # noqa: E402
 from regrasp.specs import Box, Cylinder, ObjectSpec, Sphere  # noqa: E402
 
 

@@ -23,13 +23,12 @@ import numpy as np
 from _provenance import SAMPLES  # benchmarks/ is on sys.path when run as a script
 
 from regrasp.foliation import IntersectionSettings, sample_intersections
-from regrasp.grasps import AntipodalGraspPredictor, AntipodalSettings, estimate_table_plane, holding_torques, \
-    is_high_quality
+from regrasp.grasps import holding_torques, is_high_quality
 from regrasp.io import load_scene
-from regrasp.perception import true_center_of_mass
+from regrasp.perception import AntipodalGraspPredictor, AntipodalSettings, estimate_table_plane, true_center_of_mass
 from regrasp.placements import PlacementSettings, footprint_from_cloud, sample_placements
 from regrasp.scene import Scene
-from regrasp.sensing import default_camera_pose, simulate_depth_camera
+from regrasp.perception.camera import default_camera_pose, simulate_depth_camera
 
 
 class _Timings(logging.Handler):

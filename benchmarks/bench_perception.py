@@ -22,11 +22,12 @@ from pathlib import Path
 import numpy as np
 
 from _provenance import SAMPLES  # benchmarks/ is on sys.path when run as a script
-from regrasp.grasps import AntipodalGraspPredictor, AntipodalSettings, rank_grasps
+from regrasp.grasps import rank_grasps
 from regrasp.io import load_scene
-from regrasp.perception import TableCompletionComPredictor, table_plane_from_spec, true_center_of_mass, world_to_object
+from regrasp.perception import (AntipodalGraspPredictor, AntipodalSettings, TableCompletionComPredictor,
+                                table_plane_from_spec, true_center_of_mass, world_to_object)
 from regrasp.placements import footprint_from_cloud, sample_placements
-from regrasp.sensing import DepthCamera, default_camera_pose, render, scene_mesh
+from regrasp.perception.camera import DepthCamera, default_camera_pose, render, scene_mesh
 
 
 def _timed(fn, repeats: int):

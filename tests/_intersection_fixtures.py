@@ -21,13 +21,13 @@ import pytest
 from conftest import shared_path
 from regrasp.foliation.intersections import IntersectionSettings, sample_intersections
 from regrasp.foliation.records import IntersectionSet
-from regrasp.grasps import AntipodalGraspPredictor, AntipodalSettings, estimate_table_plane, holding_torques, \
-    is_high_quality
+from regrasp.grasps import holding_torques, is_high_quality
 from regrasp.io import load_scene
-from regrasp.perception import Grasps, OracleComPredictor, true_center_of_mass, world_to_object
+from regrasp.perception import (AntipodalGraspPredictor, AntipodalSettings, Grasps, OracleComPredictor,
+                                default_camera_pose, estimate_table_plane, simulate_depth_camera, true_center_of_mass,
+                                world_to_object)
 from regrasp.placements import PlacementSettings, footprint_from_cloud, sample_placements
 from regrasp.scene import Scene
-from regrasp.sensing import default_camera_pose, simulate_depth_camera
 from regrasp.specs import SceneSpec
 
 SCENES = ("direct-can", "direct-cereal", "rearrange-bar-box", "rearrange-hammer-far")

@@ -23,7 +23,7 @@ from regrasp.analysis import AnalysisSettings
 from regrasp.data import BUILTIN_SCENES
 from regrasp.deadline import Deadline, DeadlineExceeded, allowed_overrun_s
 from regrasp.foliation.intersections import IntersectionSampler, IntersectionSettings, sample_intersections
-from regrasp.grasps import AntipodalGraspPredictor
+from regrasp.perception import AntipodalGraspPredictor
 from regrasp.io import load_scene, parse_scene
 from regrasp.planner import RegraspPlanner, RegraspSettings
 from regrasp.trajectory import PlanStatus

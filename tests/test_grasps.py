@@ -12,12 +12,11 @@ import trimesh
 from _perception_fixtures import SAMPLE_SCENES, load_sample_scene
 from regrasp.errors import InvalidArgumentError
 from regrasp.geometry import make_transform, pose_from_xyz_rpy
-from regrasp.grasps import (AntipodalGraspPredictor, AntipodalSettings, contact_torques, estimate_table_plane,
-                            flipped, holding_torques, is_high_quality, pad_contact_points, rank_grasps)
-from regrasp.perception import (Grasps, GripperGeometry, PointCloud, TableCompletionComPredictor,
-                                table_plane_from_spec, true_center_of_mass, world_to_object)
+from regrasp.grasps import contact_torques, holding_torques, is_high_quality, pad_contact_points, rank_grasps
 from regrasp.meshes import shape_mesh
-from regrasp.sensing import default_camera_pose, simulate_depth_camera
+from regrasp.perception import (AntipodalGraspPredictor, AntipodalSettings, Grasps, GripperGeometry, PointCloud,
+                                TableCompletionComPredictor, default_camera_pose, estimate_table_plane, flipped,
+                                simulate_depth_camera, table_plane_from_spec, true_center_of_mass, world_to_object)
 from regrasp.specs import Box, Cylinder, ObjectSpec, Part
 
 G = 9.81

@@ -20,10 +20,9 @@ from regrasp.foliation.constraints import object_width_along
 from regrasp.foliation.intersections import IntersectionSettings, sample_intersections
 from regrasp.foliation.pruning import HandCheck, ReachModel, fits_between_fingers, select_grasps
 from regrasp.geometry import rotation_angle
-from regrasp.grasps import flipped
 from regrasp.kinematics import IkSettings, grasp_pose, solve_ik
 from regrasp.geometry import make_transform
-from regrasp.perception import Grasps
+from regrasp.perception import Grasps, flipped
 from regrasp.specs import Box, Part
 
 IK = IkSettings()

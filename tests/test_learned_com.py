@@ -22,7 +22,7 @@ from regrasp.learning.objects import FAMILIES, make_object
 from regrasp.learning.predictor import LearnedComPredictor
 from regrasp.perception import ComPredictor, TableCompletionComPredictor, table_plane_from_spec, true_center_of_mass
 from regrasp.scene import Scene
-from regrasp.sensing import simulate_depth_camera
+from regrasp.perception.camera import simulate_depth_camera
 
 ROOT = Path(__file__).resolve().parents[1]
 HAMMER = ROOT / "benchmarks" / "scenes" / "rearrange-hammer.json"

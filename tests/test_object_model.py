@@ -11,11 +11,11 @@ from regrasp.analysis import head_camera_pose
 from regrasp.errors import InvalidArgumentError
 from regrasp.foliation.constraints import object_width_along
 from regrasp.geometry import pose_from_xyz_rpy
-from regrasp.object_model import ObjectModelSettings, build_object_model, height_map_mesh
+from regrasp.perception.object_model import ObjectModelSettings, build_object_model, height_map_mesh
 from regrasp.perception import CompletedShape, PointCloud, table_plane_from_spec
 from regrasp.scene import Scene
 from regrasp.meshes import shape_mesh
-from regrasp.sensing import simulate_depth_camera
+from regrasp.perception.camera import simulate_depth_camera
 from regrasp.specs import TriangleMesh
 
 from conftest import shared_path

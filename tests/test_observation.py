@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from regrasp.analysis import AnalysisSettings, analyze, observe
-from regrasp.clouds import MIN_CLOUD_POINTS, as_cloud, read_cloud, write_ply
+from regrasp.perception.clouds import MIN_CLOUD_POINTS, as_cloud, read_cloud, write_ply
 from regrasp.errors import InvalidArgumentError, SceneError
 from regrasp.io import load_scene, parse_scene
 from regrasp.scene import Scene

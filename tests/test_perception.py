@@ -11,12 +11,11 @@ import trimesh
 from _perception_fixtures import SAMPLE_SCENES, UNIFORM_SCENES, load_sample_scene
 from regrasp.errors import InvalidArgumentError
 from regrasp.geometry import pose_from_xyz_rpy
-from regrasp.grasps import AntipodalGraspPredictor
-from regrasp.perception import (ComPredictor, GraspPredictor, Grasps, GripperGeometry, OracleComPredictor,
-                                Plane, PointCloud, TableCompletionComPredictor, complete_on_table,
+from regrasp.perception import (AntipodalGraspPredictor, ComPredictor, GraspPredictor, Grasps, GripperGeometry,
+                                OracleComPredictor, Plane, PointCloud, TableCompletionComPredictor, complete_on_table,
                                 grasps_from_contact_graspnet, table_plane_from_spec, true_center_of_mass,
                                 world_to_object)
-from regrasp.sensing import default_camera_pose, look_at, simulate_depth_camera
+from regrasp.perception.camera import default_camera_pose, look_at, simulate_depth_camera
 from regrasp.specs import Box, Cylinder, Mesh, ObjectSpec, Part, Sphere, TableSpec
 
 

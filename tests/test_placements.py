@@ -16,7 +16,7 @@ from regrasp.perception import table_plane_from_spec
 from regrasp.placements import (Footprint, PlacementSettings, footprint_from_cloud, footprint_from_object,
                                 obstacle_footprints, placement_pose, placements_clear, sample_placements,
                                 SUPPORT_MARGIN_M)
-from regrasp.sensing import default_camera_pose, simulate_depth_camera
+from regrasp.perception.camera import default_camera_pose, simulate_depth_camera
 from regrasp.specs import (Box, Cylinder, GripperSpec, Mesh, ObjectSpec, Obstacle, Part, RobotSpec, SceneSpec,
                            Sphere, TableSpec)
 

@@ -12,7 +12,7 @@ from _perception_fixtures import SAMPLE_SCENES, load_sample_scene
 from regrasp.errors import InvalidArgumentError
 from regrasp.geometry import pose_from_xyz_rpy
 from regrasp.meshes import shape_mesh
-from regrasp.sensing import (DEFAULT_HEAD_EYE, DepthCamera, default_camera_pose, link_to_optical,
+from regrasp.perception.camera import (DEFAULT_HEAD_EYE, DepthCamera, default_camera_pose, link_to_optical,
                              look_at, simulate_depth_camera)
 from regrasp.specs import Box, GripperSpec, ObjectSpec, Obstacle, Part, RobotSpec, SceneSpec, TableSpec
 

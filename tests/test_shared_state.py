@@ -19,10 +19,10 @@ from conftest import shared_path
 from regrasp import collision
 from regrasp.errors import InvalidArgumentError
 from regrasp.geometry import pose_from_xyz_rpy
-from regrasp.grasps import holding_torques
+from regrasp.grasps import GRAVITY_M_S2, holding_torques
 from regrasp.io import load_query, load_scene
 from regrasp.motion import MotionPlanner
-from regrasp.perception import GRAVITY_M_S2, true_center_of_mass
+from regrasp.perception import true_center_of_mass
 from regrasp.robots import SEPARATION_CACHE, SEPARATION_CACHE_FILE, SeparationCache, build_panda
 from regrasp.scene import Scene
 from regrasp.specs import Box, Part

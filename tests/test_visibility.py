@@ -10,12 +10,12 @@ import pytest
 
 from regrasp.analysis import observe
 from regrasp.io import load_scene
-from regrasp.object_model import build_object_model
+from regrasp.perception.object_model import build_object_model
 from regrasp.perception import table_plane_from_spec
 from regrasp.planner import PARTIAL_VIEW, RegraspPlanner
 from regrasp.scene import Scene
 from regrasp.trajectory import PlanStatus
-from regrasp.visibility import occlusion
+from regrasp.perception.visibility import occlusion
 
 from conftest import shared_path
 

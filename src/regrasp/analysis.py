@@ -18,17 +18,16 @@ import numpy as np
 from .deadline import Deadline
 from .errors import InvalidArgumentError
 from .geometry import Transform
-from .grasps import (AntipodalGraspPredictor, AntipodalSettings, contact_torques, holding_torques, is_high_quality,
-                     pad_contact_points)
+from .grasps import contact_torques, holding_torques, is_high_quality, pad_contact_points
 from .kinematics import frame_pose
 from .learning.predictor import LearnedComPredictor
-from .perception import (ComPredictor, GraspPredictor, Grasps, GripperGeometry, OracleComPredictor, Plane, PointCloud,
-                         TableCompletionComPredictor, complete_on_table, table_plane_from_spec, true_center_of_mass,
-                         world_to_object)
-from .object_model import ObjectModel, ObjectModelSettings, build_object_model
+from .perception import (AntipodalGraspPredictor, AntipodalSettings, ComPredictor, DepthCamera, GraspPredictor, Grasps,
+                         GripperGeometry, OracleComPredictor, Plane, PointCloud, TableCompletionComPredictor,
+                         default_camera_pose, simulate_depth_camera, table_plane_from_spec,
+                         true_center_of_mass, world_to_object)
+from .perception.object_model import ObjectModel, ObjectModelSettings, build_object_model
 from .placements import PlacementSettings, footprint_from_cloud, sample_placements
 from .scene import Scene
-from .sensing import DepthCamera, default_camera_pose, simulate_depth_camera
 
 log = logging.getLogger(__name__)
 

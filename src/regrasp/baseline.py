@@ -22,8 +22,7 @@ from dataclasses import replace
 import numpy as np
 
 from .errors import InvalidArgumentError
-from .grasps import AntipodalGraspPredictor, AntipodalSettings
-from .perception import Grasps, PointCloud, table_plane_from_spec
+from .perception import AntipodalGraspPredictor, AntipodalSettings, Grasps, PointCloud, table_plane_from_spec
 from .planner import RegraspPlanner, RegraspSettings
 from .specs import SceneSpec
 from .trajectory import Plan, PlanStatus

@@ -187,7 +187,7 @@ def _view(args: argparse.Namespace) -> int:
 
 def _observe(args: argparse.Namespace) -> int:
     from .analysis import observe  # noqa: PLC0415
-    from .clouds import write_ply  # noqa: PLC0415
+    from .perception.clouds import write_ply  # noqa: PLC0415
     from .data import resolve_scene  # noqa: PLC0415
     from .geometry import pose_to_dict  # noqa: PLC0415
     from .scene import Scene  # noqa: PLC0415

@@ -30,10 +30,10 @@ import numpy as np
 from .errors import InvalidArgumentError
 from .foliation.manifolds import ActionKind
 from .geometry import Transform, invert, rotation_angle
-from .object_model import build_object_model
+from .perception.object_model import build_object_model
 from .perception import ComPredictor, GraspPredictor, PointCloud, table_plane_from_spec
 from .planner import RegraspPlanner, RegraspSettings
-from .registration import register_planar
+from .perception.registration import register_planar
 from .scene import Scene
 from .specs import ObjectObservation, SceneSpec
 from .trajectory import Plan, PlanStatus, Segment

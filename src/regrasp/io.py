@@ -28,7 +28,7 @@ from typing import Any, NoReturn, TypeVar
 import numpy as np
 
 from ._frozen import FrozenMap, readonly, thaw_json
-from .clouds import CLOUD_SUFFIXES, as_cloud, read_cloud
+from .perception.clouds import CLOUD_SUFFIXES, as_cloud, read_cloud
 from .errors import InvalidArgumentError, RobotModelError, SceneError
 from .meshes import load_mesh
 from .geometry import Transform, make_transform, matrix_to_rpy, pose_to_dict, quat_to_matrix, rpy_to_matrix

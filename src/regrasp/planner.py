@@ -69,7 +69,7 @@ from .straight import object_travel_xy, plan_held_motion
 from .task import (Action, ActionKind, CombinedShaping, LiftTorqueShaping, MdpSettings, SlideShaping,
                    make_task_planner)
 from .trajectory import PathStatus, Plan, PlanStatus, Segment
-from .visibility import occlusion
+from .perception.visibility import occlusion
 
 log = logging.getLogger(__name__)
 

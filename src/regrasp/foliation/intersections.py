@@ -25,7 +25,7 @@ placements nearest the start first with the grasps that can matter there (high-q
 ones and those reachable at the start), then the rest.
 
 Grasp ids: the `max_grasps` selected grasps keep their selection order, followed (with
-`flipped`) by the same grasps turned 180° about their approach axis (`grasps.flipped`):
+`flipped`) by the same grasps turned 180° about their approach axis (`perception.flipped`):
 the same physical grasp with the wrist turned over, a different configuration for the
 arm, and so a grasp of its own with its own manifolds. When none of them can be taken
 at the start, up to `max_grasps` more variants clear of the hand there are tried at the
@@ -601,7 +601,7 @@ def _reusable(prior: IntersectionSet | None) -> dict[bytes, GraspAtPlacement]:
 
 
 def _flip(poses: np.ndarray) -> np.ndarray:
-    """Grasps turned 180° about their approach axis (y and z negated), as `grasps.flipped`."""
+    """Grasps turned 180° about their approach axis (y and z negated), as `perception.flipped`."""
     out = np.array(poses)
     out[:, :3, 1:3] *= -1
     return out

@@ -20,7 +20,7 @@ import numpy as np
 from ..errors import InvalidArgumentError
 from ..geometry import pose_from_xyz_rpy
 from ..perception import table_plane_from_spec, true_center_of_mass
-from ..sensing import OBJECT_LABEL, DepthCamera, default_camera_pose, simulate_depth_camera
+from ..perception.camera import OBJECT_LABEL, DepthCamera, default_camera_pose, simulate_depth_camera
 from ..specs import GripperSpec, ObjectSpec, RobotSpec, SceneSpec, TableSpec
 from .features import N_POINTS, canonical_view
 from .objects import FAMILIES, HELD_OUT_FAMILIES, HELD_OUT_SIZE, TRAIN_FAMILIES, TRAIN_SIZE, make_object

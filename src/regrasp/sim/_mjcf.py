@@ -18,7 +18,7 @@ import numpy as np
 
 from ..collision import shape_arrays
 from ..geometry import Transform
-from ..perception import GRAVITY_M_S2
+from ..grasps import GRAVITY_M_S2
 from ..specs import Box, Cylinder, Mesh, TriangleMesh, Obstacle, Part, Shape, Sphere, TableSpec
 
 OBJECT_BODY = "object"

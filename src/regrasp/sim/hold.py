@@ -58,7 +58,8 @@ import numpy as np
 
 from ..errors import InvalidArgumentError
 from ..geometry import Transform, check_transform, invert, rotation_angle
-from ..perception import GRAVITY_M_S2, GripperGeometry
+from ..grasps import GRAVITY_M_S2
+from ..perception import GripperGeometry
 from ..specs import SceneSpec
 from . import _mjcf
 from .pads import PadPatch, contact_patch, face_grid

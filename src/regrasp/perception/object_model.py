@@ -22,10 +22,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from .errors import InvalidArgumentError
-from .geometry import Transform, invert
-from .perception import CompletedShape, Plane, PointCloud, complete_on_table
-from .specs import ObjectSpec, Part, TriangleMesh
+from ..errors import InvalidArgumentError
+from ..geometry import Transform, invert
+from .clouds import Plane, PointCloud
+from .completion import CompletedShape, complete_on_table
+from ..specs import ObjectSpec, Part, TriangleMesh
 
 __all__ = ["ObjectModel", "ObjectModelSettings", "build_object_model", "grown", "height_map_mesh"]
 

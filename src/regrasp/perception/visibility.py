@@ -19,10 +19,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy import ndimage
 
-from .geometry import Transform
+from ..geometry import Transform
 from .object_model import ObjectModel
-from .sensing import TABLE_LABEL, cast_first, scene_mesh
-from .specs import SceneSpec
+from .camera import TABLE_LABEL, cast_first, scene_mesh
+from ..specs import SceneSpec
 
 __all__ = ["Occlusion", "occlusion", "PARTIAL_MIN_M"]
 

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .errors import InvalidArgumentError
-from .geometry import Transform
+from ..errors import InvalidArgumentError
+from ..geometry import Transform
 from .object_model import ObjectModel
 
 __all__ = ["PlanarFit", "register_planar"]

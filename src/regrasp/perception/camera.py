@@ -24,11 +24,11 @@ from typing import Literal
 import numpy as np
 import trimesh
 
-from .errors import InvalidArgumentError
-from .geometry import Transform, finite_array, readonly_transform
-from .meshes import shape_mesh
-from .perception import PointCloud
-from .specs import Box, Cylinder, Mesh, SceneSpec, Shape, Sphere, TriangleMesh
+from ..errors import InvalidArgumentError
+from ..geometry import Transform, finite_array, readonly_transform
+from ..meshes import shape_mesh
+from .clouds import PointCloud
+from ..specs import Box, SceneSpec
 
 log = logging.getLogger(__name__)
 
