@@ -22,7 +22,7 @@ import numpy as np
 
 from _provenance import SAMPLES  # benchmarks/ is on sys.path when run as a script
 
-from regrasp.foliation import IntersectionSettings, sample_intersections
+from regrasp.foliation.intersections import IntersectionSettings, sample_intersections
 from regrasp.grasps import holding_torques, is_high_quality
 from regrasp.io import load_scene
 from regrasp.perception import AntipodalGraspPredictor, AntipodalSettings, estimate_table_plane, true_center_of_mass

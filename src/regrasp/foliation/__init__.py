@@ -1,9 +1,13 @@
-"""The foliation model of the regrasp problem: foliations, manifolds and their constraints,
-and the intersections where the manifolds meet."""
+"""The foliation model of the regrasp problem: foliations, manifolds, the motions between
+them, and the constraints a motion on a manifold keeps.
+
+The package's top level is that vocabulary alone (the plan's segments import it, and the
+compiled core imports the plan); the intersections where the manifolds meet are sampled
+by `regrasp.foliation.intersections`.
+"""
 
 from .constraints import ConstraintKind, ManifoldConstraint, UserConstraint, object_width_along
-from .intersections import IntersectionSettings, sample_intersections
 from .manifolds import ActionKind, Foliation, Manifold
 
-__all__ = ["ActionKind", "ConstraintKind", "Foliation", "IntersectionSettings", "Manifold", "ManifoldConstraint",
-           "UserConstraint", "object_width_along", "sample_intersections"]
+__all__ = ["ActionKind", "ConstraintKind", "Foliation", "Manifold", "ManifoldConstraint", "UserConstraint",
+           "object_width_along"]

@@ -21,9 +21,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
-from ..collision import Situation
 from .constraints import ConstraintKind
+
+if TYPE_CHECKING:
+    from ..collision import Situation
 
 __all__ = ["ActionKind", "Foliation", "Manifold"]
 
@@ -48,13 +51,17 @@ class Foliation(StrEnum):
     @property
     def situation(self) -> Situation:
         """The contacts a motion on one of its manifolds is allowed."""
-        return _SITUATION[self]
+        # imported here: the collision module's compiled core imports the plan's types,
+        # which are written in this vocabulary
+        from ..collision import Situation  # noqa: PLC0415
+
+        return Situation(_SITUATION[self])
 
 
 _CONSTRAINT = {Foliation.REGRASP: ConstraintKind.NONE, Foliation.SLIDE: ConstraintKind.SLIDE,
                Foliation.TRANSFER: ConstraintKind.UPRIGHT}
-_SITUATION = {Foliation.REGRASP: Situation.FREE, Foliation.SLIDE: Situation.HOLDING_ON_TABLE,
-              Foliation.TRANSFER: Situation.HOLDING_LIFTED}
+_SITUATION = {Foliation.REGRASP: "free", Foliation.SLIDE: "holding_on_table", Foliation.TRANSFER: "holding_lifted"}
+"""`Situation` values (`regrasp.collision`)."""
 
 
 @dataclass(frozen=True, order=True)
