@@ -12,7 +12,8 @@ from regrasp.analysis import observe
 from regrasp.io import load_scene
 from regrasp.perception.object_model import build_object_model
 from regrasp.perception import table_plane_from_spec
-from regrasp.planner import PARTIAL_VIEW, RegraspPlanner
+from regrasp.planner import RegraspPlanner
+from regrasp.planning.loop import PARTIAL_VIEW
 from regrasp.scene import Scene
 from regrasp.trajectory import PlanStatus
 from regrasp.perception.visibility import occlusion
