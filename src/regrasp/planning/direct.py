@@ -9,8 +9,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from ..collision import Situation
-from ..foliation.constraints import ConstraintKind, ManifoldConstraint
+from ..foliation.constraints import ManifoldConstraint
 from ..foliation.manifolds import ActionKind
 from ..foliation.records import IntersectionSet
 from ..trajectory import Plan, PlanStatus
@@ -35,10 +34,10 @@ def direct_candidates(run: Run, inter: IntersectionSet) -> list[tuple]:
         if goal_item is None:
             continue
         grasp = inter.grasps[item.grasp_id]
-        lift = item.lift if item.lift is not None else straight_lift(run.scene, run.data, run.motion, item.q_grasp, grasp,
-                                                                     lift_height)
-        drop = goal_item.lift if goal_item.lift is not None else straight_lift(run.scene, run.data, run.motion,
-                                                                               goal_item.q_grasp, grasp, lift_height)
+        # the lift at the start, then the drop at the goal (reversed when placing)
+        lift, drop = (it.lift if it.lift is not None
+                      else straight_lift(run.scene, run.data, run.motion, it.q_grasp, grasp, lift_height)
+                      for it in (item, goal_item))
         if lift is not None and drop is not None:
             out.append((item, goal_item, lift, drop))
     return out
@@ -57,17 +56,18 @@ def step_direct(run: Run, t0: float, level: Level) -> Plan | None:
         grasp = inter.grasps[item.grasp_id]
         run.motion_queries += 1
         transit = run.motion.plan(run.scene.q_init, item.q_pregrasp, object_pose=inter.placements[inter.start_placement],
-                                   situation=Situation.FREE, time_limit_s=run.query_limit(),
-                                   seed=int(run.rng.integers(2**31)))
+                                  situation=ActionKind.TRANSIT.mode.situation, time_limit_s=run.query_limit(),
+                                  seed=int(run.rng.integers(2**31)))
         if not transit.solved:
             level.last_failure = f"transit to grasp {item.grasp_id}"
             continue
         if run.deadline.expired():
             return None
-        c = ManifoldConstraint.at(ConstraintKind.UPRIGHT, run.scene.robot, run.data, lift[-1], grasp)
+        carried = ActionKind.TRANSFER.mode
+        c = ManifoldConstraint.at(carried.constraint_kind, run.scene.robot, run.data, lift[-1], grasp)
         run.motion_queries += 1
-        carry = run.motion.plan(lift[-1], drop[-1], constraint=c, held_object=obj, situation=Situation.HOLDING_LIFTED,
-                                 time_limit_s=run.query_limit(), seed=int(run.rng.integers(2**31)))
+        carry = run.motion.plan(lift[-1], drop[-1], constraint=c, held_object=obj, situation=carried.situation,
+                                time_limit_s=run.query_limit(), seed=int(run.rng.integers(2**31)))
         if not carry.solved:
             level.last_failure = f"carry with grasp {item.grasp_id}"
             continue

@@ -334,6 +334,7 @@ class Run:
         return None
 
     def query_limit(self) -> float:
+        """The time limit of the next motion query (s): its own limit, or what is left of the plan's."""
         return min(self.settings.motion_time_limit_s, max(self.remaining(), 1e-3))
 
     # ---- output

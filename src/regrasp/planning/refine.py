@@ -40,7 +40,7 @@ def refine(run: Run, mdp: TaskMdp, inter: IntersectionSet, action: Action) -> tu
     goal_q = mdp.states[action.goal].q
     placement = inter.placements[action.from_placement]
     item = inter.at(action.grasp_id, action.from_placement)
-    limit = min(run.settings.motion_time_limit_s, max(run.remaining(), 1e-3))
+    limit = run.query_limit()
     seed = int(run.rng.integers(2**31))
     kind = action.kind
     if kind is ActionKind.APPROACH:
