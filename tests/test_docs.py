@@ -92,3 +92,28 @@ def test_readme_tables_are_whole() -> None:
         assert len(cells) == len(re.split(r"(?<!\\)\|", header.strip())[1:-1]), f"README line {i + 1}: {line}"
         if i + 2 < len(lines) and lines[i + 1] == "" and lines[i + 2].startswith("|"):
             pytest.fail(f"README line {i + 2}: a blank line splits a table")
+
+
+def _module_cells(text: str, heading: str) -> list[str]:
+    """The backquoted names in the first column of a section's table (`regrasp.x`, `a/b.py`)."""
+    rows = re.findall(r"^\| ([^|]+) \|", _section(text, heading), flags=re.M)
+    return [name for row in rows for name in re.findall(r"`([^`]+)`", row)]
+
+
+def test_the_readme_module_table_names_modules_that_exist() -> None:
+    import importlib.util  # noqa: PLC0415
+
+    names = _module_cells((ROOT / "README.md").read_text(), "What is here")
+    assert "regrasp.perception" in names and "regrasp.foliation" in names
+    for name in names:
+        assert importlib.util.find_spec(name) is not None, f"README names {name}, which is not a module"
+
+
+def test_the_architecture_map_names_files_that_exist() -> None:
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    section = _section(text, "Where to look")
+    paths = re.findall(r"`([a-z_/]+(?:\.py|\.hpp|/))`", section)
+    assert "perception/camera.py" in paths and "planning/" in paths
+    for path in paths:
+        base = ROOT if path.startswith(("benchmarks/", "tests/", "docs/")) else ROOT / "src" / "regrasp"
+        assert (base / path).exists(), f"docs/architecture.md names {path}, which does not exist"
