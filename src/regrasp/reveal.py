@@ -17,15 +17,17 @@ import numpy as np
 from .analysis import analyze
 from .collision import Situation
 from .errors import InvalidArgumentError
-from .foliation.constraints import ConstraintKind, ManifoldConstraint
+from .foliation.constraints import ManifoldConstraint
+from .foliation.manifolds import ActionKind, Foliation
 from .foliation.intersections import sample_intersections
 from .motion import MotionPlanner
 from .perception import ComPredictor, GraspPredictor
 from .placements import footprint_from_cloud, obstacle_footprints, placements_clear
 from .planner import RegraspSettings
+from .planning.refine import make_segment
 from .scene import Scene
 from .specs import SceneSpec
-from .trajectory import Plan, PlanStatus, Segment
+from .trajectory import Plan, PlanStatus
 
 __all__ = ["REVEAL_DISTANCES_M", "plan_reveal"]
 
@@ -89,20 +91,19 @@ def plan_reveal(spec: SceneSpec, direction_xy: np.ndarray, *, settings: RegraspS
             if not transit.solved:
                 continue
             grasp = inter.grasps[first.grasp_id]
-            slide_constraint = ManifoldConstraint.at(ConstraintKind.SLIDE, planning.robot, data, first.q_grasp, grasp)
+            slid = Foliation.SLIDE
+            slide_constraint = ManifoldConstraint.at(slid.constraint_kind, planning.robot, data, first.q_grasp, grasp)
             slide = motion.plan(first.q_grasp, last.q_grasp, constraint=slide_constraint,
-                                held_object=planning.object, situation=Situation.HOLDING_ON_TABLE,
+                                held_object=planning.object, situation=slid.situation,
                                 time_limit_s=max(1e-3, min(limit, time_limit_s - (time.perf_counter() - t0))),
                                 seed=int(rng.integers(2**31)))
             if not slide.solved:
                 continue
             segments = (
-                Segment(mode="regrasp", action="transit", holding=False, path=transit.path, object_pose=start),
-                Segment(mode="regrasp", action="approach", holding=False, path=first.approach, object_pose=start,
-                        grasp=grasp),
-                Segment(mode="slide", action="slide", holding=True, path=slide.path, grasp=grasp),
-                Segment(mode="regrasp", action="release", holding=False, path=last.approach[::-1].copy(),
-                        object_pose=placements[k], grasp=grasp),
+                make_segment(ActionKind.TRANSIT, transit.path, start, None),
+                make_segment(ActionKind.APPROACH, first.approach, start, grasp),
+                make_segment(ActionKind.SLIDE, slide.path, None, grasp),
+                make_segment(ActionKind.RELEASE, last.approach[::-1].copy(), placements[k], grasp),
             )
             distance = float(np.linalg.norm(placements[k][:2, 3] - start[:2, 3]))
             return Plan(scene=name, status=PlanStatus.SOLVED, joint_names=scene.robot.planning_joints,
