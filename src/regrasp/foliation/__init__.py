@@ -1,8 +1,13 @@
-"""Foliations of the regrasp problem and their manifold constraints."""
+"""The foliation model of the regrasp problem: foliations, manifolds, the motions between
+them, and the constraints a motion on a manifold keeps.
+
+The package's top level is that vocabulary alone (the plan's segments import it, and the
+compiled core imports the plan); the intersections where the manifolds meet are sampled
+by `regrasp.foliation.intersections`.
+"""
 
 from .constraints import ConstraintKind, ManifoldConstraint, UserConstraint, object_width_along
-from .intersections import IntersectionSettings, sample_intersections
-from .manifolds import Foliation, Manifold, ManifoldKind, build_foliations
+from .manifolds import ActionKind, Foliation, Manifold
 
-__all__ = ["ConstraintKind", "Foliation", "IntersectionSettings", "Manifold", "ManifoldConstraint", "ManifoldKind",
-           "UserConstraint", "build_foliations", "object_width_along", "sample_intersections"]
+__all__ = ["ActionKind", "ConstraintKind", "Foliation", "Manifold", "ManifoldConstraint", "UserConstraint",
+           "object_width_along"]
