@@ -27,13 +27,13 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from regrasp.learning.dataset import make_dataset  # noqa: E402
 
-SETTINGS = {"seed": 0, "train": 4000, "val": 400, "held-out": 600, "chunk": 100}
+SETTINGS = {"seed": 0, "train": 6000, "val": 400, "held-out": 600, "chunk": 100}
 
 
 def _chunk(job: tuple[int, str, int, int]) -> tuple[str, int, dict[str, np.ndarray]]:
     seed, split, start, count = job
     ds = make_dataset(seed, split, count, start=start)
-    return split, start, {"points": ds.points, "labels_m": ds.labels_m, "families": ds.families,
+    return split, start, {"points": ds.points, "labels_m": ds.labels_m, "label_draws_m": ds.label_draws_m, "families": ds.families,
                           "uniform": ds.uniform}
 
 
@@ -58,9 +58,9 @@ def generate(cache: Path, workers: int) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("stage", choices=("data", "train"))
-    parser.add_argument("--cache", type=Path, default=Path("/tmp/regrasp-com-data"))
+    parser.add_argument("--cache", type=Path, default=Path("/tmp/regrasp-com-data2"))
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--epochs", type=int, default=14)
+    parser.add_argument("--epochs", type=int, default=None, help="default: TrainSettings().epochs")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stdout)
     if args.stage == "data":
@@ -68,7 +68,7 @@ def main() -> None:
     else:
         from regrasp.learning.train import TrainSettings, train_and_export  # noqa: PLC0415 - needs torch
 
-        settings = TrainSettings(epochs=args.epochs)
+        settings = TrainSettings() if args.epochs is None else TrainSettings(epochs=args.epochs)
         log = train_and_export(args.cache, ROOT / "src/regrasp/data/com_net.npz", settings)
         log["data"] = SETTINGS
         out = ROOT / "benchmarks/results/com_train_log.json"

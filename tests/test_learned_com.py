@@ -15,14 +15,14 @@ import pytest
 from regrasp.analysis import AnalysisSettings, analyze, head_camera_pose
 from regrasp.cli import main
 from regrasp.errors import InvalidArgumentError
-from regrasp.learning.dataset import make_dataset, make_sample
+from regrasp.learning.dataset import FETCH_HEAD_EYE, HIDDEN_DRAWS, geometric_median, make_dataset, make_sample, view_scene
 from regrasp.learning.features import N_POINTS, canonical_view
 from regrasp.learning.network import ComNetwork
 from regrasp.learning.objects import FAMILIES, make_object
 from regrasp.learning.predictor import LearnedComPredictor
 from regrasp.perception import ComPredictor, TableCompletionComPredictor, table_plane_from_spec, true_center_of_mass
 from regrasp.scene import Scene
-from regrasp.sensing import simulate_depth_camera
+from regrasp.sensing import default_camera_pose, simulate_depth_camera
 
 ROOT = Path(__file__).resolve().parents[1]
 HAMMER = ROOT / "benchmarks" / "scenes" / "rearrange-hammer.json"
@@ -50,6 +50,33 @@ def test_dataset_is_seeded_and_reproducible() -> None:
     ds = make_dataset(0, "train", 2, start=2)
     assert np.array_equal(ds.points[1], a.points) and np.array_equal(ds.labels_m[1], a.label_m)
     assert ds.points.shape == (2, N_POINTS, 3)
+
+
+def test_hidden_draws_change_the_mass_but_not_what_the_camera_sees() -> None:
+    """The same shape stream with two hidden streams: the same depth image, other COMs."""
+    for family in ("hammer", "box", "bottle"):
+        coms, clouds = [], []
+        for hidden in (1, 2, 3):
+            obj, _ = make_object(family, np.random.default_rng(11), hidden_rng=np.random.default_rng(hidden))
+            spec = view_scene(obj, np.random.default_rng(5))
+            start = spec.object.start
+            camera = default_camera_pose(start[:3, 3], eye=FETCH_HEAD_EYE)
+            obs = simulate_depth_camera(spec, camera, np.random.default_rng(0))
+            clouds.append(obs.object_cloud.points)
+            coms.append(true_center_of_mass(obj))
+        assert all(c.shape == clouds[0].shape and np.allclose(c, clouds[0], atol=1e-6) for c in clouds[1:]), family  # split parts: ray rounding
+        assert max(np.linalg.norm(c - coms[0]) for c in coms[1:]) > 1e-4, family
+
+
+def test_samples_carry_their_hidden_draws_and_the_ideal_answer() -> None:
+    sample = make_sample(0, "train", 3)
+    assert sample.label_draws_m.shape == (HIDDEN_DRAWS, 3)
+    assert np.array_equal(sample.label_draws_m[0], sample.label_m)
+    draws = np.zeros((10, 3))
+    draws[6:] = [0.02, 0.0, 0.0]  # uniform 6 times in 10: the ideal answer is the uniform one
+    assert np.linalg.norm(geometric_median(draws)) < 1e-5
+    sym = np.array([[0.01, 0.0, 0.0], [-0.01, 0.0, 0.0]])
+    assert np.allclose(geometric_median(sym), 0.0, atol=1e-9)
 
 
 def test_held_out_split_uses_families_or_sizes_training_never_sees() -> None:

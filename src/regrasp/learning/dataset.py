@@ -7,6 +7,12 @@ object segment only as the planner gets it); complete it on the table and expres
 canonically (`features.canonical_view`); the label is the true COM as an offset from
 the uniform centroid in that frame (m). Sample `i` of a split depends only on
 (seed, split, i), so any subset regenerates bit for bit.
+
+Each view also carries `label_draws_m`: the offsets the same visible shape would have
+with `HIDDEN_DRAWS` other draws of its hidden materials and contents (draw 0 is the
+object actually rendered). Their spread is what the view cannot tell; training aims at
+their geometric median, which no shape-only predictor can beat on expected distance,
+and the benchmark reports the error of that ideal answer beside the network's.
 """
 
 from __future__ import annotations
@@ -27,22 +33,26 @@ from .objects import FAMILIES, HELD_OUT_FAMILIES, HELD_OUT_SIZE, TRAIN_FAMILIES,
 
 log = logging.getLogger(__name__)
 
-__all__ = ["FETCH_HEAD_EYE", "Dataset", "Sample", "make_dataset", "make_sample", "view_scene"]
+__all__ = ["FETCH_HEAD_EYE", "Dataset", "Sample", "geometric_median", "make_dataset", "make_sample", "view_scene"]
 
 FETCH_HEAD_EYE = (0.1638, 0.0, 1.3609)
 """World position (m) of the Fetch head camera at the sample scenes' `q_init` (from FK)."""
 
 SPLITS = {"train": 0, "val": 1, "held-out": 2}
+HIDDEN_DRAWS = 32
+"""Hidden-material draws per view (`Sample.label_draws_m`)."""
 CROP_PX = 320
 """Side (px) of the central crop rendered first (see `_render`)."""
 
 
 @dataclass(frozen=True, eq=False)
 class Sample:
-    """One view: network input (N,3), label offset (3,) in m, and what it came from."""
+    """One view: network input (N,3), label offset (3,) in m, the offsets (HIDDEN_DRAWS, 3)
+    of the same shape under other hidden materials (row 0 is `label_m`), and what it came from."""
 
     points: np.ndarray
     label_m: np.ndarray
+    label_draws_m: np.ndarray
     family: str
     uniform: bool
     spec: SceneSpec
@@ -50,10 +60,12 @@ class Sample:
 
 @dataclass(frozen=True, eq=False)
 class Dataset:
-    """Stacked samples: points (S,N,3) float64, labels (S,3) m, families (S,), uniform (S,)."""
+    """Stacked samples: points (S,N,3) float64, labels (S,3) m, label draws (S,D,3) m,
+    families (S,), uniform (S,)."""
 
     points: np.ndarray
     labels_m: np.ndarray
+    label_draws_m: np.ndarray
     families: np.ndarray
     uniform: np.ndarray
 
@@ -109,7 +121,11 @@ def make_sample(seed: int, split: str, index: int, *, n_points: int = N_POINTS,
     else:
         family = TRAIN_FAMILIES[int(rng.integers(len(TRAIN_FAMILIES)))]
         size = float(rng.uniform(*TRAIN_SIZE))
-    obj, uniform = make_object(family, rng, size)
+    def shape(k: int) -> tuple[ObjectSpec, bool]:
+        return make_object(family, np.random.default_rng([int(seed), SPLITS[split], int(index), 1]), size,
+                           hidden_rng=np.random.default_rng([int(seed), SPLITS[split], int(index), 2, k]))
+
+    obj, uniform = shape(0)
     for _ in range(20):
         spec = view_scene(obj, rng)
         eye = np.asarray(FETCH_HEAD_EYE) + rng.uniform([-0.05, -0.05, -0.12], [0.05, 0.05, 0.08])
@@ -121,8 +137,9 @@ def make_sample(seed: int, split: str, index: int, *, n_points: int = N_POINTS,
     else:  # pragma: no cover - every family is taller than the completion's floor
         raise InvalidArgumentError("family", "no visible view in 20 poses", value=family)
     view = canonical_view(obs.object_cloud, plane, n_points=n_points)
-    true_world = start[:3, :3] @ true_center_of_mass(spec.object) + start[:3, 3]
-    return Sample(points=view.points, label_m=view.to_canonical(true_world), family=family, uniform=uniform,
+    draws = np.stack([view.to_canonical(start[:3, :3] @ true_center_of_mass(o) + start[:3, 3])
+                      for o in [obj] + [shape(k)[0] for k in range(1, HIDDEN_DRAWS)]])
+    return Sample(points=view.points, label_m=draws[0], label_draws_m=draws, family=family, uniform=uniform,
                   spec=spec)
 
 
@@ -132,8 +149,24 @@ def make_dataset(seed: int, split: str, count: int, *, start: int = 0, n_points:
         raise InvalidArgumentError("count", "must be >= 0", value=count)
     samples = [make_sample(seed, split, i, n_points=n_points) for i in range(start, start + count)]
     if not samples:
-        return Dataset(np.zeros((0, n_points, 3)), np.zeros((0, 3)), np.zeros(0, dtype="<U16"), np.zeros(0, bool))
+        return Dataset(np.zeros((0, n_points, 3)), np.zeros((0, 3)), np.zeros((0, HIDDEN_DRAWS, 3)),
+                       np.zeros(0, dtype="<U16"), np.zeros(0, bool))
     return Dataset(points=np.stack([s.points for s in samples]), labels_m=np.stack([s.label_m for s in samples]),
+                   label_draws_m=np.stack([s.label_draws_m for s in samples]),
                    families=np.array([s.family for s in samples]), uniform=np.array([s.uniform for s in samples]))
 
 
+
+
+def geometric_median(draws: np.ndarray, *, iterations: int = 64, eps_m: float = 1e-6) -> np.ndarray:
+    """The point (..., 3) nearest on average, in Euclidean distance, to the draws (..., D, 3)
+    (Weiszfeld's iteration from the mean): the best answer for a view whose hidden
+    materials are those draws. When more than half the draws coincide (a box that is
+    uniform more often than not) it is that point."""
+    x = np.asarray(draws, dtype=np.float64)
+    est = x.mean(axis=-2)
+    for _ in range(iterations):
+        dist = np.maximum(np.linalg.norm(x - est[..., None, :], axis=-1), eps_m)
+        w = 1.0 / dist
+        est = (w[..., None] * x).sum(axis=-2) / w.sum(axis=-1)[..., None]
+    return est

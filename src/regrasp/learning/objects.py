@@ -13,6 +13,14 @@ also uses the families in `HELD_OUT_FAMILIES`, which training never sees at all.
 Parts never overlap (a part's mass sits where its volume is), except the contents of a
 box or bottle, which are modelled as a denser part inside a light shell: the shell's
 own part then covers only the empty rest, so volumes still do not double count.
+
+Two random streams: `rng` draws the shape (every dimension a camera could see) and
+`hidden_rng` what no camera sees: the materials, a bottle's fill level, whether and
+where a box's contents have settled. Re-running a family with the same shape stream
+and other hidden streams gives the same outer shape with other masses; that is how the
+dataset labels each view with the spread of centres of mass its shape allows
+(`dataset.make_sample`), the part of the error no predictor that sees only the shape
+can remove.
 """
 
 from __future__ import annotations
@@ -60,15 +68,21 @@ _HALF_PI = math.pi / 2
 
 @dataclass
 class _Builder:
-    """Collects parts with their materials; `uniform` is True while one density is used."""
+    """Collects parts with their densities; `rng` draws the visible shape, `hidden` the
+    materials and contents."""
 
     rng: np.random.Generator
+    hidden: np.random.Generator
     parts: list[Part]
     densities: list[float]
 
     def density(self, material: str, hollow: tuple[float, float] = (1.0, 1.0)) -> float:
         lo, hi = MATERIALS[material]
-        return float(self.rng.uniform(lo, hi) * self.rng.uniform(*hollow))
+        return float(self.hidden.uniform(lo, hi) * self.hidden.uniform(*hollow))
+
+    def hidden_u(self, lo: float, hi: float) -> float:
+        """A draw of something the camera cannot see (a fill level, a contents split)."""
+        return float(self.hidden.uniform(lo, hi))
 
     def box(self, size: tuple[float, float, float], rho: float, x: float = 0.0, y: float = 0.0,
             z: float | None = None) -> None:
@@ -95,8 +109,9 @@ class _Builder:
         return float(self.rng.uniform(lo, hi))
 
     def pick(self, options: list[str], weights: list[float]) -> str:
+        """A hidden choice (a material, a contents mode) with the given weights."""
         w = np.asarray(weights, dtype=float)
-        return options[int(self.rng.choice(len(options), p=w / w.sum()))]
+        return options[int(self.hidden.choice(len(options), p=w / w.sum()))]
 
 
 # ----------------------------------------------------------------------------- families
@@ -182,21 +197,33 @@ def _spatula(b: _Builder, s: float) -> None:
 def _bottle(b: _Builder, s: float) -> None:
     radius, height = b.u(0.028, 0.045) * s, b.u(0.12, 0.22) * s
     neck_r, neck_len = radius * b.u(0.3, 0.5), b.u(0.02, 0.05) * s
-    fill = b.u(0.2, 1.0)
+    pump = b.rng.uniform() < 0.3  # a soap dispenser's pump: a nozzle reaching out sideways on top
+    nozzle = (b.u(0.03, 0.06) * s, b.u(0.012, 0.02) * s, b.u(0.012, 0.02) * s)
+    fill = b.pick(["full", "part"], [0.4, 0.6])
+    level = 1.0 if fill == "full" else b.hidden_u(0.2, 0.95)
     shell = b.density("plastic", (0.03, 0.08))
-    b.cylinder(radius, height * fill, b.density("liquid"), z=0.5 * height * fill)
-    if fill < 1.0:
-        b.cylinder(radius, height * (1 - fill), shell, z=height * fill + 0.5 * height * (1 - fill))
+    b.cylinder(radius, height * level, b.density("liquid", (0.4, 1.0)), z=0.5 * height * level)
+    if level < 1.0:
+        b.cylinder(radius, height * (1 - level), shell, z=height * level + 0.5 * height * (1 - level))
     b.cylinder(neck_r, neck_len, shell * 3, z=height + 0.5 * neck_len)
+    if pump:
+        b.box(nozzle, b.density("plastic", (0.3, 0.8)), x=0.5 * nozzle[0] + 0.5 * neck_r,
+              z=height + neck_len + 0.5 * nozzle[2])
 
 
 def _box(b: _Builder, s: float) -> None:
     sx, sy, sz = b.u(0.08, 0.22) * s, b.u(0.04, 0.09) * s, b.u(0.03, 0.22) * s
     rho = b.density("cardboard-fill")
-    if b.rng.uniform() < 0.25:  # contents settled to the bottom (cereal): a denser lower part
-        fill = b.u(0.3, 0.8)
+    contents = b.pick(["uniform", "settled", "one-end"], [0.6, 0.2, 0.2])
+    if contents == "settled":  # settled to the bottom (cereal): a denser lower part
+        fill = b.hidden_u(0.3, 0.8)
         b.box((sx, sy, sz * fill), rho)
-        b.box((sx, sy, sz * (1 - fill)), rho * b.u(0.15, 0.5), z=sz * fill + 0.5 * sz * (1 - fill))
+        b.box((sx, sy, sz * (1 - fill)), rho * b.hidden_u(0.15, 0.5), z=sz * fill + 0.5 * sz * (1 - fill))
+    elif contents == "one-end":  # heavier at one end (a half-used tissue box, a remote's batteries)
+        split = b.hidden_u(0.25, 0.6) * sx
+        side = 1.0 if b.hidden_u(0.0, 1.0) < 0.5 else -1.0
+        b.box((split, sy, sz), rho, x=side * 0.5 * (sx - split))
+        b.box((sx - split, sy, sz), rho * b.hidden_u(0.2, 0.6), x=-side * 0.5 * split)
     else:
         b.box((sx, sy, sz), rho)
 
@@ -206,23 +233,35 @@ def _can(b: _Builder, s: float) -> None:
     b.cylinder(radius, height, b.density("liquid", (0.75, 1.0)))
 
 
+def _microphone(b: _Builder, s: float) -> None:
+    radius, length = b.u(0.014, 0.022) * s, b.u(0.11, 0.18) * s
+    head_r = b.u(0.022, 0.032) * s
+    head = b.density(b.pick(["steel", "aluminium", "plastic"], [0.5, 0.3, 0.2]), (0.1, 0.4))  # a grille, hollow
+    handle = b.density(b.pick(["aluminium", "plastic"], [0.5, 0.5]), (0.2, 0.6))
+    b.cylinder(radius, length, handle, axis="x")
+    b.sphere(head_r, head, x=0.5 * length + head_r, z=head_r)
+
+
 FAMILIES: dict[str, Callable[[_Builder, float], None]] = {
     "hammer": _hammer, "mallet": _mallet, "pan": _pan, "wrench": _wrench, "screwdriver": _screwdriver,
     "knife": _knife, "brush": _brush, "spatula": _spatula, "bottle": _bottle, "box": _box, "can": _can,
+    "microphone": _microphone,
 }
 HELD_OUT_FAMILIES: tuple[str, ...] = ("mallet", "spatula")
 """Families training never sees."""
 TRAIN_FAMILIES: tuple[str, ...] = tuple(f for f in FAMILIES if f not in HELD_OUT_FAMILIES)
 
 
-def make_object(family: str, rng: np.random.Generator, size: float = 1.0) -> tuple[ObjectSpec, bool]:
-    """One object of `family` drawn from `rng`, scaled by `size`; and whether its density is
+def make_object(family: str, rng: np.random.Generator, size: float = 1.0, *,
+                hidden_rng: np.random.Generator | None = None) -> tuple[ObjectSpec, bool]:
+    """One object of `family`, its shape drawn from `rng` and its materials and contents
+    from `hidden_rng` (default: `rng` too), scaled by `size`; and whether its density is
     uniform (every part of one density, to 2 %)."""
     if family not in FAMILIES:
         raise InvalidArgumentError("family", f"must be one of {sorted(FAMILIES)}", value=family)
     if not (math.isfinite(size) and 0.2 <= size <= 5.0):
         raise InvalidArgumentError("size", "must be a factor in [0.2, 5]", value=size)
-    builder = _Builder(rng, [], [])
+    builder = _Builder(rng, rng if hidden_rng is None else hidden_rng, [], [])
     FAMILIES[family](builder, float(size))
     rho = np.asarray(builder.densities)
     uniform = bool(rho.max() <= 1.02 * rho.min())

@@ -4,11 +4,19 @@ Nothing at run time imports this module: inference is `regrasp.learning.network`
 numpy, from the weights this writes. The PyTorch model mirrors that architecture
 exactly (`ComNetTorch`); `export_weights` writes float64 copies of its parameters.
 
-Loss: the squared error of the offset (decimetres), plus the Gaussian negative
-log-likelihood of the offset's error under the predicted log-variance with the offset
-detached, so the variance head learns the spread without pulling the offset. Each batch
-is augmented with random flips of canonical (x, y), the symmetry the predictor averages
-over at inference.
+Target: not the one rendered object's COM but the geometric median of the COMs its
+visible shape has under `dataset.HIDDEN_DRAWS` draws of hidden materials and contents
+(`dataset.geometric_median`): the answer with the least expected distance for that
+view. A box that is uniform more often than not then has a zero target, so uniform
+objects keep the centroid; a hammer's target sits toward its usually-steel head.
+
+Loss: the smoothed Euclidean distance of the offset to that target (decimetres; a
+median, not a mean, of what similar views need), plus the Gaussian negative
+log-likelihood of the hidden draws around the detached offset under the predicted
+log-variance, so the variance head learns how far the truth may sit from the answer
+(the draws' spread, plus the network's own error) without pulling the offset. Each
+batch is augmented with random flips of canonical (x, y), the symmetry the predictor
+averages over at inference.
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from .dataset import geometric_median
 from .features import CELL_M, INPUT_SCALE, N_POINTS
 
 log = logging.getLogger(__name__)
@@ -34,7 +43,7 @@ class TrainSettings:
     """Optimiser settings: Adam with a cosine-decayed learning rate."""
 
     seed: int = 0
-    epochs: int = 14
+    epochs: int = 30
     batch_size: int = 64
     learning_rate: float = 3e-3
     weight_decay: float = 1e-5
@@ -43,6 +52,8 @@ class TrainSettings:
     point_stride: int = 2
     """The network reads every `point_stride`-th of the N_POINTS canonical points (2 CPU cores)."""
     nll_weight: float = 0.05
+    smooth_dm: float = 0.01
+    """Smoothing (decimetres, 1 mm) of the distance loss near zero."""
     jitter_dm: float = 0.005
     """Gaussian jitter (decimetres, i.e. 0.5 mm) added to the input points in training."""
     threads: int = 2
@@ -104,7 +115,8 @@ def train_and_export(cache: Path, weights_path: Path, settings: TrainSettings = 
     train, val = _load(cache, "train"), _load(cache, "val")
     stride = settings.point_stride
     x_train = torch.tensor(train["points"][:, ::stride], dtype=torch.float32)
-    y_train = torch.tensor(train["labels_m"] * INPUT_SCALE, dtype=torch.float32)
+    y_train = torch.tensor(geometric_median(train["label_draws_m"]) * INPUT_SCALE, dtype=torch.float32)
+    draws_train = torch.tensor(train["label_draws_m"] * INPUT_SCALE, dtype=torch.float32)
     x_val = torch.tensor(val["points"][:, ::stride], dtype=torch.float32)
     y_val_m = val["labels_m"]
     model = ComNetTorch(settings.point_widths, settings.head_widths)
@@ -125,11 +137,13 @@ def train_and_export(cache: Path, weights_path: Path, settings: TrainSettings = 
             x = x_train[idx] * signs
             x = x + settings.jitter_dm * torch.randn_like(x)
             y = y_train[idx] * signs[:, 0, :]
+            draws = draws_train[idx] * signs
             mean, log_var = model(x)
-            mse = ((mean - y) ** 2).sum(dim=1).mean()
-            err2 = (mean.detach() - y) ** 2
+            dist = torch.sqrt(((mean - y) ** 2).sum(dim=1) + settings.smooth_dm**2).mean()
+            err2 = ((mean.detach()[:, None, :] - draws) ** 2).mean(dim=1)
             nll = 0.5 * (log_var + err2 * torch.exp(-log_var)).sum(dim=1).mean()
-            loss = mse + settings.nll_weight * nll
+            loss = dist + settings.nll_weight * nll
+            mse = ((mean.detach() - y) ** 2).sum(dim=1).mean()
             opt.zero_grad()
             loss.backward()
             opt.step()
