@@ -61,6 +61,10 @@ def main() -> None:
     parser.add_argument("--cache", type=Path, default=Path("/tmp/regrasp-com-data2"))
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--epochs", type=int, default=None, help="default: TrainSettings().epochs")
+    parser.add_argument("--point-widths", type=str, default=None, help="e.g. 32,64,128 (default: TrainSettings)")
+    parser.add_argument("--head-widths", type=str, default=None, help="e.g. 64,32 (default: TrainSettings)")
+    parser.add_argument("--weights", type=Path, default=ROOT / "src/regrasp/data/com_net.npz")
+    parser.add_argument("--log", type=Path, default=ROOT / "benchmarks/results/com_train_log.json")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stdout)
     if args.stage == "data":
@@ -68,11 +72,13 @@ def main() -> None:
     else:
         from regrasp.learning.train import TrainSettings, train_and_export  # noqa: PLC0415 - needs torch
 
-        settings = TrainSettings() if args.epochs is None else TrainSettings(epochs=args.epochs)
-        log = train_and_export(args.cache, ROOT / "src/regrasp/data/com_net.npz", settings)
+        chosen = {"epochs": args.epochs,
+                  "point_widths": None if args.point_widths is None else tuple(int(w) for w in args.point_widths.split(",")),
+                  "head_widths": None if args.head_widths is None else tuple(int(w) for w in args.head_widths.split(","))}
+        settings = TrainSettings(**{k: v for k, v in chosen.items() if v is not None})
+        log = train_and_export(args.cache, args.weights, settings)
         log["data"] = SETTINGS
-        out = ROOT / "benchmarks/results/com_train_log.json"
-        out.write_text(json.dumps(log, indent=1) + "\n")
+        args.log.write_text(json.dumps(log, indent=1) + "\n")
         print(json.dumps({k: log[k] for k in ("best_epoch", "best_val_median_m", "params", "seconds")}))
 
 

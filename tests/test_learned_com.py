@@ -24,8 +24,11 @@ from regrasp.perception import ComPredictor, TableCompletionComPredictor, table_
 from regrasp.scene import Scene
 from regrasp.sensing import default_camera_pose, simulate_depth_camera
 
+from conftest import shared_path
+
 ROOT = Path(__file__).resolve().parents[1]
-HAMMER = ROOT / "benchmarks" / "scenes" / "rearrange-hammer.json"
+HAMMER = shared_path("scenes", "rearrange-hammer-far.json")  # steel head, wooden handle: the issue's hammer
+CEREAL = shared_path("scenes", "direct-cereal.json")  # a uniform box
 
 
 def _fixed_points() -> np.ndarray:
@@ -38,7 +41,7 @@ def _fixed_points() -> np.ndarray:
 
 
 # Offset (decimetres) the shipped weights give on `_fixed_points()`, as exact float64 bits.
-PINNED_OFFSET_HEX = ['0x1.4d41cb39dc12ap-1', '0x1.caeba24b95400p-14', '-0x1.09ca84ef9d85cp-6']
+PINNED_OFFSET_HEX = ['0x1.669d3f08a6e54p-1', '0x1.be0c0301fbe20p-12', '0x1.874d0749c26bfp-8']
 
 
 def test_dataset_is_seeded_and_reproducible() -> None:
@@ -127,8 +130,8 @@ def test_flip_average_makes_the_prediction_equivariant() -> None:
     assert np.allclose(flipped, offset * np.array([-1.0, 1.0, 1.0]), atol=1e-12)
 
 
-def _hammer_view() -> tuple[np.ndarray, object, object]:
-    scene = Scene.load(HAMMER)
+def _camera_view(path: Path = HAMMER) -> tuple[np.ndarray, object, object]:
+    scene = Scene.load(path)
     start = scene.object.start
     obs = simulate_depth_camera(scene.spec, head_camera_pose(scene, start[:3, 3]), np.random.default_rng(0))
     truth = start[:3, :3] @ true_center_of_mass(scene.object) + start[:3, 3]
@@ -138,7 +141,7 @@ def _hammer_view() -> tuple[np.ndarray, object, object]:
 def test_predictor_is_a_com_predictor_and_beats_the_centroid_on_a_hammer() -> None:
     predictor = LearnedComPredictor()
     assert isinstance(predictor, ComPredictor)
-    truth, cloud, plane = _hammer_view()
+    truth, cloud, plane = _camera_view()
     com = predictor(cloud, plane)
     assert com.shape == (3,) and np.all(np.isfinite(com))
     geometric = TableCompletionComPredictor()(cloud, plane)
@@ -151,8 +154,16 @@ def test_predictor_is_a_com_predictor_and_beats_the_centroid_on_a_hammer() -> No
     assert np.array_equal(predictor(cloud, plane), com)  # deterministic
 
 
+def test_a_uniform_box_keeps_the_centroid() -> None:
+    """A box shape is uniform more often than not, so the answer is the centroid's (within 2 mm)."""
+    truth, cloud, plane = _camera_view(CEREAL)
+    learned = LearnedComPredictor()(cloud, plane)
+    geometric = TableCompletionComPredictor()(cloud, plane)
+    assert np.linalg.norm(learned - truth) <= np.linalg.norm(geometric - truth) + 0.002
+
+
 def test_canonical_view_puts_x_along_the_long_side() -> None:
-    _, cloud, plane = _hammer_view()
+    _, cloud, plane = _camera_view()
     view = canonical_view(cloud, plane)
     ext = np.ptp(view.points, axis=0)
     assert ext[0] > ext[1]
