@@ -27,13 +27,13 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from regrasp.learning.dataset import make_dataset  # noqa: E402
 
-SETTINGS = {"seed": 0, "train": 4000, "val": 400, "held-out": 600, "chunk": 100}
+SETTINGS = {"seed": 0, "train": 6000, "val": 400, "held-out": 600, "chunk": 100}
 
 
 def _chunk(job: tuple[int, str, int, int]) -> tuple[str, int, dict[str, np.ndarray]]:
     seed, split, start, count = job
     ds = make_dataset(seed, split, count, start=start)
-    return split, start, {"points": ds.points, "labels_m": ds.labels_m, "families": ds.families,
+    return split, start, {"points": ds.points, "labels_m": ds.labels_m, "label_draws_m": ds.label_draws_m, "families": ds.families,
                           "uniform": ds.uniform}
 
 
@@ -58,9 +58,13 @@ def generate(cache: Path, workers: int) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("stage", choices=("data", "train"))
-    parser.add_argument("--cache", type=Path, default=Path("/tmp/regrasp-com-data"))
+    parser.add_argument("--cache", type=Path, default=Path("/tmp/regrasp-com-data2"))
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--epochs", type=int, default=14)
+    parser.add_argument("--epochs", type=int, default=None, help="default: TrainSettings().epochs")
+    parser.add_argument("--point-widths", type=str, default=None, help="e.g. 32,64,128 (default: TrainSettings)")
+    parser.add_argument("--head-widths", type=str, default=None, help="e.g. 64,32 (default: TrainSettings)")
+    parser.add_argument("--weights", type=Path, default=ROOT / "src/regrasp/data/com_net.npz")
+    parser.add_argument("--log", type=Path, default=ROOT / "benchmarks/results/com_train_log.json")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stdout)
     if args.stage == "data":
@@ -68,11 +72,13 @@ def main() -> None:
     else:
         from regrasp.learning.train import TrainSettings, train_and_export  # noqa: PLC0415 - needs torch
 
-        settings = TrainSettings(epochs=args.epochs)
-        log = train_and_export(args.cache, ROOT / "src/regrasp/data/com_net.npz", settings)
+        chosen = {"epochs": args.epochs,
+                  "point_widths": None if args.point_widths is None else tuple(int(w) for w in args.point_widths.split(",")),
+                  "head_widths": None if args.head_widths is None else tuple(int(w) for w in args.head_widths.split(","))}
+        settings = TrainSettings(**{k: v for k, v in chosen.items() if v is not None})
+        log = train_and_export(args.cache, args.weights, settings)
         log["data"] = SETTINGS
-        out = ROOT / "benchmarks/results/com_train_log.json"
-        out.write_text(json.dumps(log, indent=1) + "\n")
+        args.log.write_text(json.dumps(log, indent=1) + "\n")
         print(json.dumps({k: log[k] for k in ("best_epoch", "best_val_median_m", "params", "seconds")}))
 
 

@@ -15,17 +15,20 @@ import pytest
 from regrasp.analysis import AnalysisSettings, analyze, head_camera_pose
 from regrasp.cli import main
 from regrasp.errors import InvalidArgumentError
-from regrasp.learning.dataset import make_dataset, make_sample
+from regrasp.learning.dataset import FETCH_HEAD_EYE, HIDDEN_DRAWS, geometric_median, make_dataset, make_sample, view_scene
 from regrasp.learning.features import N_POINTS, canonical_view
 from regrasp.learning.network import ComNetwork
 from regrasp.learning.objects import FAMILIES, make_object
 from regrasp.learning.predictor import LearnedComPredictor
 from regrasp.perception import ComPredictor, TableCompletionComPredictor, table_plane_from_spec, true_center_of_mass
 from regrasp.scene import Scene
-from regrasp.perception.camera import simulate_depth_camera
+from regrasp.perception.camera import default_camera_pose, simulate_depth_camera
+
+from conftest import shared_path
 
 ROOT = Path(__file__).resolve().parents[1]
-HAMMER = ROOT / "benchmarks" / "scenes" / "rearrange-hammer.json"
+HAMMER = shared_path("scenes", "rearrange-hammer-far.json")  # steel head, wooden handle: the issue's hammer
+CEREAL = shared_path("scenes", "direct-cereal.json")  # a uniform box
 
 
 def _fixed_points() -> np.ndarray:
@@ -38,7 +41,7 @@ def _fixed_points() -> np.ndarray:
 
 
 # Offset (decimetres) the shipped weights give on `_fixed_points()`, as exact float64 bits.
-PINNED_OFFSET_HEX = ['0x1.4d41cb39dc12ap-1', '0x1.caeba24b95400p-14', '-0x1.09ca84ef9d85cp-6']
+PINNED_OFFSET_HEX = ['0x1.669d3f08a6e54p-1', '0x1.be0c0301fbe20p-12', '0x1.874d0749c26bfp-8']
 
 
 def test_dataset_is_seeded_and_reproducible() -> None:
@@ -50,6 +53,33 @@ def test_dataset_is_seeded_and_reproducible() -> None:
     ds = make_dataset(0, "train", 2, start=2)
     assert np.array_equal(ds.points[1], a.points) and np.array_equal(ds.labels_m[1], a.label_m)
     assert ds.points.shape == (2, N_POINTS, 3)
+
+
+def test_hidden_draws_change_the_mass_but_not_what_the_camera_sees() -> None:
+    """The same shape stream with two hidden streams: the same depth image, other COMs."""
+    for family in ("hammer", "box", "bottle"):
+        coms, clouds = [], []
+        for hidden in (1, 2, 3):
+            obj, _ = make_object(family, np.random.default_rng(11), hidden_rng=np.random.default_rng(hidden))
+            spec = view_scene(obj, np.random.default_rng(5))
+            start = spec.object.start
+            camera = default_camera_pose(start[:3, 3], eye=FETCH_HEAD_EYE)
+            obs = simulate_depth_camera(spec, camera, np.random.default_rng(0))
+            clouds.append(obs.object_cloud.points)
+            coms.append(true_center_of_mass(obj))
+        assert all(c.shape == clouds[0].shape and np.allclose(c, clouds[0], atol=1e-6) for c in clouds[1:]), family  # split parts: ray rounding
+        assert max(np.linalg.norm(c - coms[0]) for c in coms[1:]) > 1e-4, family
+
+
+def test_samples_carry_their_hidden_draws_and_the_ideal_answer() -> None:
+    sample = make_sample(0, "train", 3)
+    assert sample.label_draws_m.shape == (HIDDEN_DRAWS, 3)
+    assert np.array_equal(sample.label_draws_m[0], sample.label_m)
+    draws = np.zeros((10, 3))
+    draws[6:] = [0.02, 0.0, 0.0]  # uniform 6 times in 10: the ideal answer is the uniform one
+    assert np.linalg.norm(geometric_median(draws)) < 1e-5
+    sym = np.array([[0.01, 0.0, 0.0], [-0.01, 0.0, 0.0]])
+    assert np.allclose(geometric_median(sym), 0.0, atol=1e-9)
 
 
 def test_held_out_split_uses_families_or_sizes_training_never_sees() -> None:
@@ -100,8 +130,8 @@ def test_flip_average_makes_the_prediction_equivariant() -> None:
     assert np.allclose(flipped, offset * np.array([-1.0, 1.0, 1.0]), atol=1e-12)
 
 
-def _hammer_view() -> tuple[np.ndarray, object, object]:
-    scene = Scene.load(HAMMER)
+def _camera_view(path: Path = HAMMER) -> tuple[np.ndarray, object, object]:
+    scene = Scene.load(path)
     start = scene.object.start
     obs = simulate_depth_camera(scene.spec, head_camera_pose(scene, start[:3, 3]), np.random.default_rng(0))
     truth = start[:3, :3] @ true_center_of_mass(scene.object) + start[:3, 3]
@@ -111,7 +141,7 @@ def _hammer_view() -> tuple[np.ndarray, object, object]:
 def test_predictor_is_a_com_predictor_and_beats_the_centroid_on_a_hammer() -> None:
     predictor = LearnedComPredictor()
     assert isinstance(predictor, ComPredictor)
-    truth, cloud, plane = _hammer_view()
+    truth, cloud, plane = _camera_view()
     com = predictor(cloud, plane)
     assert com.shape == (3,) and np.all(np.isfinite(com))
     geometric = TableCompletionComPredictor()(cloud, plane)
@@ -124,8 +154,16 @@ def test_predictor_is_a_com_predictor_and_beats_the_centroid_on_a_hammer() -> No
     assert np.array_equal(predictor(cloud, plane), com)  # deterministic
 
 
+def test_a_uniform_box_keeps_the_centroid() -> None:
+    """A box shape is uniform more often than not, so the answer is the centroid's (within 2 mm)."""
+    truth, cloud, plane = _camera_view(CEREAL)
+    learned = LearnedComPredictor()(cloud, plane)
+    geometric = TableCompletionComPredictor()(cloud, plane)
+    assert np.linalg.norm(learned - truth) <= np.linalg.norm(geometric - truth) + 0.002
+
+
 def test_canonical_view_puts_x_along_the_long_side() -> None:
-    _, cloud, plane = _hammer_view()
+    _, cloud, plane = _camera_view()
     view = canonical_view(cloud, plane)
     ext = np.ptp(view.points, axis=0)
     assert ext[0] > ext[1]
