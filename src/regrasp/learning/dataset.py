@@ -2,7 +2,7 @@
 
 One sample: draw an object (`objects.make_object`), a table height, a pose on the table
 (position in front of the robot, any yaw) and a head-camera eye near the Fetch's; render
-the depth image with the library's own camera (`sensing.simulate_depth_camera`, the
+the depth image with the library's own camera (`perception.camera.simulate_depth_camera`, the
 object segment only as the planner gets it); complete it on the table and express it
 canonically (`features.canonical_view`); the label is the true COM as an offset from
 the uniform centroid in that frame (m). Sample `i` of a split depends only on
