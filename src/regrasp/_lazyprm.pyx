@@ -735,3 +735,145 @@ cdef class LazyPRM:
         self.last_profile = dict(search=st.t_search, validate=st.t_validate, trees=st.t_trees, escape=st.t_escape,
                                  grow=st.t_grow, link=st.t_link, tree_meets=st.tree_meets, tree_nodes=st.tree_nodes)
         return STATUS[status], out, stats
+
+
+# ------------------------------------------------------------------ inverse kinematics
+# (speed, issue 15: the Newton iterations of regrasp.kinematics and regrasp.straight)
+
+cdef extern from "_core/ik.hpp" namespace "regrasp" nogil:
+    cdef cppclass IkParams:
+        double tol_m, tol_rad, damping, max_step
+        int max_iterations
+    cdef cppclass PoseIkCore "regrasp::PoseIk":
+        PoseIkCore()
+        int body
+        vector[double] lower, upper
+        vector[char] continuous
+        int nq()
+        cbool solve(const Tf& target, double* q, const IkParams& s)
+        cbool follow(const Tf& target, const double* q_from, const double* q_ref, double* q, int iterations,
+                     double damping, double pull, int null_rounds, double tol_m, double tol_rad,
+                     double max_newton_step, double null_step)
+        int cartesian(const double* q0, const Tf& goal, double step_m, double step_rad, double max_joint_step,
+                      const IkParams& s, vector[double]& out, double& where, int& step, int& steps)
+
+cdef extern from *:
+    """
+    #include "_core/ik.hpp"
+    static void regrasp_ik_setup(regrasp::PoseIk& ik, const regrasp::World& w, int body, const double* T) {
+      ik.chain = w.chain;
+      ik.body = body;
+      ik.body_frame = regrasp::tf_from_rowmajor(T);
+    }
+    static regrasp::Tf regrasp_ik_tf(const double* T) { return regrasp::tf_from_rowmajor(T); }
+    static void regrasp_ik_frame(const regrasp::PoseIk& ik, const double* q, double* out) {
+      std::vector<regrasp::Tf> bodies;
+      regrasp::tf_to_rowmajor(ik.frame(q, bodies), out);
+    }
+    """
+    void regrasp_ik_setup(PoseIkCore& ik, const World& w, int body, const double* T)
+    Tf regrasp_ik_tf(const double* T)
+    void regrasp_ik_frame(const PoseIkCore& ik, const double* q, double* out)
+
+CARTESIAN_STATUS = ("ok", "no_ik", "jump")
+
+
+cdef class PoseIk:
+    """IK of one frame (`body`'s pose times `T_body_frame`) on a `CollisionWorld`'s chain
+    (copied: the world may go), within the joint limits `lower`/`upper`; `continuous`
+    joints wrap instead. `regrasp.kinematics` builds one per robot; use that."""
+
+    cdef PoseIkCore core
+    cdef int nq
+
+    def __init__(self, CollisionWorld world, body, T_body_frame, lower, upper, continuous):
+        cdef int c_body = _index(body, "body", world.w.num_bodies())
+        cdef cnp.ndarray M = _matrix(T_body_frame, "T_body_frame")
+        regrasp_ik_setup(self.core, world.w[0], c_body, <double*>M.data)
+        self.nq = self.core.nq()
+        lo = _joints(lower, self.nq, "lower")
+        hi = _joints(upper, self.nq, "upper")
+        cont = np.asarray(continuous, dtype=bool).ravel()
+        if cont.shape[0] != self.nq:
+            raise InvalidArgumentError("continuous", f"must have {self.nq} entries", value=cont.shape[0])
+        if np.any(lo > hi):
+            raise InvalidArgumentError("lower", "must not exceed upper")
+        self.core.lower = [float(v) for v in lo]
+        self.core.upper = [float(v) for v in hi]
+        self.core.continuous = [1 if v else 0 for v in cont]
+
+    property nq:
+        def __get__(self):
+            return self.nq
+
+    cdef IkParams _params(self, tol_m, tol_rad, damping, max_step, max_iterations):
+        cdef IkParams p
+        p.tol_m = _real(tol_m, "tol_m", 0.0)
+        p.tol_rad = _real(tol_rad, "tol_rad", 0.0)
+        p.damping = _real(damping, "damping", 0.0, None, False)
+        p.max_step = _real(max_step, "max_step", 0.0)
+        p.max_iterations = _integer(max_iterations, "max_iterations", 1, INT32_MAX)
+        return p
+
+    def frame(self, q):
+        """The frame's world pose (4x4) at `q`."""
+        cdef cnp.ndarray a = _joints(q, self.nq, "q")
+        cdef cnp.ndarray out = np.empty((4, 4), dtype=np.float64)
+        regrasp_ik_frame(self.core, <double*>a.data, <double*>out.data)
+        return out
+
+    def solve(self, target, q0, tol_m, tol_rad, damping, max_step, max_iterations):
+        """The joint vector damped least squares reaches from `q0`, or None."""
+        cdef cnp.ndarray M = _matrix(target, "target")
+        cdef cnp.ndarray q = _joints(q0, self.nq, "q0").copy()
+        cdef IkParams p = self._params(tol_m, tol_rad, damping, max_step, max_iterations)
+        cdef Tf T = regrasp_ik_tf(<double*>M.data)
+        cdef cbool ok
+        with nogil:
+            ok = self.core.solve(T, <double*>q.data, p)
+        return q if ok else None
+
+    def follow(self, target, q_from, q_ref, iterations, damping, pull, null_rounds, tol_m, tol_rad,
+               max_newton_step, null_step):
+        """`regrasp.straight`'s follower: the joint vector near `q_from` holding `target`,
+        pulled toward `q_ref` in the null space, or None."""
+        cdef cnp.ndarray M = _matrix(target, "target")
+        cdef cnp.ndarray a = _joints(q_from, self.nq, "q_from")
+        cdef cnp.ndarray r = _joints(q_ref, self.nq, "q_ref")
+        cdef cnp.ndarray q = np.empty(self.nq, dtype=np.float64)
+        cdef Tf T = regrasp_ik_tf(<double*>M.data)
+        cdef int c_it = _integer(iterations, "iterations", 1, INT32_MAX)
+        cdef int c_null = _integer(null_rounds, "null_rounds", 0, INT32_MAX)
+        cdef double c_damp = _real(damping, "damping", 0.0, None, False)
+        cdef double c_pull = _real(pull, "pull", 0.0, None, False)
+        cdef double c_tm = _real(tol_m, "tol_m", 0.0)
+        cdef double c_tr = _real(tol_rad, "tol_rad", 0.0)
+        cdef double c_ns = _real(max_newton_step, "max_newton_step", 0.0)
+        cdef double c_nu = _real(null_step, "null_step", 0.0)
+        cdef cbool ok
+        with nogil:
+            ok = self.core.follow(T, <double*>a.data, <double*>r.data, <double*>q.data, c_it, c_damp, c_pull,
+                                  c_null, c_tm, c_tr, c_ns, c_nu)
+        return q if ok else None
+
+    def cartesian(self, q0, goal, step_m, step_rad, max_joint_step, tol_m, tol_rad, damping, max_step,
+                  max_iterations):
+        """(status, waypoints (N, nq) from `q0`, where, step, steps) of the straight line from
+        the frame's pose at `q0` to `goal`: status "ok", "no_ik" (`where` = the fraction of
+        the way) or "jump" (`where` = the joint jump), at step `step` of `steps`."""
+        cdef cnp.ndarray M = _matrix(goal, "goal")
+        cdef cnp.ndarray a = _joints(q0, self.nq, "q0")
+        cdef IkParams p = self._params(tol_m, tol_rad, damping, max_step, max_iterations)
+        cdef double c_sm = _real(step_m, "step_m", 0.0)
+        cdef double c_sr = _real(step_rad, "step_rad", 0.0)
+        cdef double c_mj = _real(max_joint_step, "max_joint_step", 0.0)
+        cdef Tf T = regrasp_ik_tf(<double*>M.data)
+        cdef vector[double] out
+        cdef double where = 0.0
+        cdef int step = 0, steps = 0, status
+        with nogil:
+            status = self.core.cartesian(<double*>a.data, T, c_sm, c_sr, c_mj, p, out, where, step, steps)
+        n = out.size() // self.nq
+        path = np.asarray(<double[:out.size()]>out.data()).copy().reshape(n, self.nq) if out.size() else \
+            np.zeros((0, self.nq))
+        return CARTESIAN_STATUS[status], path, where, step, steps

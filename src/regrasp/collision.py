@@ -151,6 +151,18 @@ def _se3(T: pin.SE3) -> np.ndarray:
     return np.asarray(T.homogeneous)
 
 
+def add_chain(world: _lazyprm.CollisionWorld, robot: RobotModel) -> None:
+    """The robot's kinematic chain into an empty compiled world, joint by joint as Pinocchio has it."""
+    model = robot.model
+    q_index = {jid: i for i, jid in enumerate(robot.joint_ids())}
+    g_ids = set(robot.gripper_joint_ids())
+    travel = robot.gripper.max_travel_m if robot.gripper else 0.0
+    for jid in range(1, model.njoints):
+        kind, axis = _joint_kind(model.joints[jid])
+        world.add_joint(int(model.parents[jid]), _se3(model.jointPlacements[jid]), kind, axis,
+                        q_index.get(jid, -1), 0 if jid in g_ids else -1, travel if jid in g_ids else 0.0)
+
+
 # ------------------------------------------------------------------ the checker
 
 class CollisionChecker:
@@ -191,15 +203,8 @@ class CollisionChecker:
 
     # ---- building
     def _build(self) -> None:
-        model, world = self.robot.model, self.world
-        q_index = {jid: i for i, jid in enumerate(self.robot.joint_ids())}
-        g_ids = set(self.robot.gripper_joint_ids())
-        travel = self.robot.gripper.max_travel_m if self.robot.gripper else 0.0
-        for jid in range(1, model.njoints):
-            joint = model.joints[jid]
-            kind, axis = _joint_kind(joint)
-            world.add_joint(int(model.parents[jid]), _se3(model.jointPlacements[jid]), kind, axis,
-                            q_index.get(jid, -1), 0 if jid in g_ids else -1, travel if jid in g_ids else 0.0)
+        world = self.world
+        add_chain(world, self.robot)
         fingers = set(self.robot.gripper.finger_links) if self.robot.gripper else set()
         for i, (obj, arrays) in enumerate(zip(self.robot.collision_model.geometryObjects,
                                               _robot_arrays(self.robot))):

@@ -102,7 +102,9 @@ def pad_contact_points(grasp_poses: np.ndarray, surface_object: np.ndarray, grip
     half_z = 0.5 * geom.finger_height_m
     for k0 in range(0, len(poses), chunk):
         P = poses[k0:k0 + chunk]
-        local = np.einsum("kji,knj->kni", P[:, :3, :3], pts[None, :, :] - P[:, None, :3, 3])  # (k, N, 3) grasp frame
+        R = P[:, :3, :3]
+        # (k, N, 3) in the grasp frame: (p - t) R, as matmuls (einsum here has no BLAS path)
+        local = pts[None, :, :] @ R - (P[:, None, :3, 3] @ R)
         inside = (local[..., 0] >= x_lo) & (local[..., 0] <= x_hi) & (np.abs(local[..., 2]) <= half_z)
         centroids = []
         for sign in (1.0, -1.0):
@@ -111,7 +113,7 @@ def pad_contact_points(grasp_poses: np.ndarray, surface_object: np.ndarray, grip
             patch = inside & (y >= outer - band_m)
             n = patch.sum(axis=1)
             with np.errstate(invalid="ignore", divide="ignore"):
-                centroids.append(np.einsum("kn,knj->kj", patch, local[..., [0, 2]]) / n[:, None])
+                centroids.append((patch[:, None, :].astype(float) @ local[..., [0, 2]])[:, 0, :] / n[:, None])
         xz = 0.5 * (centroids[0] + centroids[1])  # NaN when either pad has no point
         local_point = np.column_stack([xz[:, 0], np.zeros(len(xz)), xz[:, 1]])
         out[k0:k0 + chunk] = np.einsum("kij,kj->ki", P[:, :3, :3], local_point) + P[:, :3, 3]

@@ -10,14 +10,17 @@ from __future__ import annotations
 
 import math
 import numbers
+import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
+from . import _lazyprm
+from .collision import add_chain
 from .errors import InvalidArgumentError, KinematicsError
-from .geometry import Transform, check_transform, invert, make_transform, real_array
+from .geometry import Transform, check_transform, make_transform, real_array
 from .robots import RobotModel
 
 MAX_IK_ITERATIONS = 10**6
@@ -95,29 +98,27 @@ class IkSettings:
                 raise InvalidArgumentError(name, f"must be an integer in [{lo}, {MAX_IK_ITERATIONS}]", value=v)
 
 
-def _solve_from(robot: RobotModel, data: pin.Data, fid: int, target_ee: pin.SE3, q0: np.ndarray,
-                s: IkSettings, cols: list[int]) -> np.ndarray | None:
-    q = q0.copy()
-    lower, upper = robot.lower, robot.upper
-    for _ in range(s.max_iterations):
-        qp = robot.configuration(q)
-        pin.framesForwardKinematics(robot.model, data, qp)
-        err_se3 = data.oMf[fid].actInv(target_ee)
-        err = pin.log6(err_se3).vector
-        if np.linalg.norm(err[:3]) < s.tolerance_m and np.linalg.norm(err[3:]) < s.tolerance_rad:
-            return q
-        J = pin.computeFrameJacobian(robot.model, data, qp, fid, pin.ReferenceFrame.LOCAL)[:, cols]
-        J = pin.Jlog6(err_se3.inverse()) @ J
-        dq = J.T @ np.linalg.solve(J @ J.T + s.damping * np.eye(6), err)
-        biggest = np.max(np.abs(dq))
-        if biggest > s.max_step:
-            dq *= s.max_step / biggest
-        q = q + dq
-        # bounded joints stop at their limits; continuous ones turn freely and are
-        # wrapped into [-π, π) (a clip there would pin IK to ±π)
-        q[~robot.continuous] = np.clip(q[~robot.continuous], lower[~robot.continuous], upper[~robot.continuous])
-        q[robot.continuous] = (q[robot.continuous] + math.pi) % (2 * math.pi) - math.pi
-    return None
+def compiled_ik(robot: RobotModel) -> _lazyprm.PoseIk:
+    """The compiled IK of the grasp frame on `robot`'s chain, built once per robot (the
+    model never changes). Its methods keep no state between calls, so threads may share it."""
+    ik = _COMPILED.get(robot)
+    if ik is None:
+        world = _lazyprm.CollisionWorld()
+        add_chain(world, robot)
+        ee = robot.model.frames[robot.ee_frame_id]
+        ik = _lazyprm.PoseIk(world, int(ee.parentJoint), np.asarray(ee.placement.homogeneous) @ robot.T_ee_grasp,
+                             robot.lower, robot.upper, robot.continuous)
+        _COMPILED[robot] = ik
+    return ik
+
+
+_COMPILED: "weakref.WeakKeyDictionary[RobotModel, _lazyprm.PoseIk]" = weakref.WeakKeyDictionary()
+
+
+def _solve_from(ik: _lazyprm.PoseIk, target: Transform, q0: np.ndarray, s: IkSettings) -> np.ndarray | None:
+    """Damped least squares from `q0` to the grasp frame at `target` (compiled): bounded
+    joints stop at their limits, continuous ones wrap into [-π, π)."""
+    return ik.solve(target, q0, s.tolerance_m, s.tolerance_rad, s.damping, s.max_step, s.max_iterations)
 
 
 def solve_ik(robot: RobotModel, data: pin.Data, target: Transform, *, rng: np.random.Generator,
@@ -137,17 +138,14 @@ def solve_ik(robot: RobotModel, data: pin.Data, target: Transform, *, rng: np.ra
     if not isinstance(rng, np.random.Generator):
         raise InvalidArgumentError("rng", "must be a numpy.random.Generator", value=type(rng).__name__)
     ref = robot.q_default if reference is None else robot.check_vector(reference, "reference", limits=False)
-    fid = robot.ee_frame_id
-    T_ee = target @ invert(robot.T_ee_grasp)
-    target_ee = pin.SE3(T_ee[:3, :3].copy(), T_ee[:3, 3].copy())
-    cols = [robot.model.joints[j].idx_v for j in robot.joint_ids()]
+    ik = compiled_ik(robot)
     starts = [robot.check_vector(s, "seeds", limits=False) for s in seeds] + [np.clip(ref, robot.lower, robot.upper)]
     found: list[np.ndarray] = []
     attempt = 0
     while len(found) < max_solutions and attempt < len(starts) + settings.restarts:
         q0 = starts[attempt] if attempt < len(starts) else rng.uniform(robot.lower, robot.upper)
         attempt += 1
-        q = _solve_from(robot, data, fid, target_ee, q0, settings, cols)
+        q = _solve_from(ik, target, q0, settings)
         if q is None or (accept is not None and not accept(q)):
             continue
         if all(np.max(np.abs(q - f)) >= settings.min_separation for f in found):
@@ -172,44 +170,20 @@ def cartesian_path(robot: RobotModel, data: pin.Data, q_start: Sequence[float], 
     for name, value in (("step_m", step_m), ("step_rad", step_rad), ("max_joint_step", max_joint_step)):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not (1e-6 <= value < math.inf):
             raise InvalidArgumentError(name, "must be a finite number >= 1e-6", value=value)
-    T0 = grasp_pose(robot, data, q)
+    ik = compiled_ik(robot)
+    T0 = ik.frame(q)
     T1 = D @ T0 if world_frame else T0 @ D
-    delta = pin.log6(pin.SE3(T0[:3, :3].copy(), T0[:3, 3].copy()).actInv(pin.SE3(T1[:3, :3].copy(), T1[:3, 3].copy()))).vector
-    n = max(1, int(math.ceil(max(np.linalg.norm(T1[:3, 3] - T0[:3, 3]) / step_m, np.linalg.norm(delta[3:]) / step_rad))))
-    T0_se3 = pin.SE3(T0[:3, :3].copy(), T0[:3, 3].copy())
-    fid = robot.ee_frame_id
-    cols = [robot.model.joints[j].idx_v for j in robot.joint_ids()]
-    path = [q]
-    grasp_inv = invert(robot.T_ee_grasp)
-
-    def solve_at(t: float, q_from: np.ndarray) -> np.ndarray:
-        Tk = np.array((T0_se3 * pin.exp6(delta * t)).homogeneous)
-        Tk[:3, 3] = T0[:3, 3] + (T1[:3, 3] - T0[:3, 3]) * t  # straight line in the world
-        T_ee = Tk @ grasp_inv
-        qk = _solve_from(robot, data, fid, pin.SE3(T_ee[:3, :3].copy(), T_ee[:3, 3].copy()), q_from, settings, cols)
-        if qk is None:
-            raise KinematicsError(f"Cartesian path: no IK solution at {t:.3f} of the way (joint limit or singularity)")
-        return qk
-
-    # Where the joints move more than `max_joint_step` between two solved poses, solve
-    # the pose halfway too (up to 4 halvings), so that every waypoint lies on the line;
-    # only what is left after that is interpolated in joint space.
-    t_prev = 0.0
-    for k in range(1, n + 1):
-        t_next = k / n
-        pending = [t_next]
-        while pending:
-            t = pending[-1]
-            qk = solve_at(t, path[-1])
-            jump = np.max(np.abs(qk - path[-1]))
-            if jump > max_joint_step and (t - t_prev) * n > 1.0 / 16:
-                pending.append(0.5 * (t_prev + t))
-                continue
-            if jump > 4 * max_joint_step:
-                raise KinematicsError(f"Cartesian path: joint jump of {jump:.3f} at step {k}/{n}")
-            path.append(qk)
-            t_prev = pending.pop()
-    return densify(np.array(path), max_joint_step)
+    status, path, where, k, n = ik.cartesian(q, T1, step_m, step_rad, max_joint_step, settings.tolerance_m,
+                                             settings.tolerance_rad, settings.damping, settings.max_step,
+                                             settings.max_iterations)
+    # Where the joints move more than `max_joint_step` between two solved poses, the core
+    # solves the pose halfway too (up to 4 halvings), so that every waypoint lies on the
+    # line; only what is left after that is interpolated in joint space.
+    if status == "no_ik":
+        raise KinematicsError(f"Cartesian path: no IK solution at {where:.3f} of the way (joint limit or singularity)")
+    if status == "jump":
+        raise KinematicsError(f"Cartesian path: joint jump of {where:.3f} at step {k}/{n}")
+    return densify(path, max_joint_step)
 
 
 def densify(path: np.ndarray, max_step: float) -> np.ndarray:

@@ -31,7 +31,8 @@ import pinocchio as pin
 
 from .collision import Situation
 from .foliation.constraints import ManifoldConstraint, object_pose
-from .geometry import Transform, invert, wrap_angle, yaw_of
+from .geometry import Transform, wrap_angle, yaw_of
+from .kinematics import compiled_ik
 from .motion import MAX_JOINT_STEP, MotionPlanner, MotionResult, MotionStats
 from .robots import RobotModel
 from .specs import ObjectSpec
@@ -64,65 +65,21 @@ def object_travel_xy(poses: np.ndarray) -> float:
 
 
 class _Follower:
-    """IK that tracks object poses, with a null-space pull toward a joint-space reference."""
+    """IK that tracks object poses, with a null-space pull toward a joint-space reference
+    (the compiled core's `PoseIk.follow` on the grasp frame)."""
 
     def __init__(self, robot: RobotModel, data: pin.Data, grasp: Transform) -> None:
-        self.robot, self.data = robot, data
-        self.fid = robot.ee_frame_id
-        self.cols = [robot.model.joints[j].idx_v for j in robot.joint_ids()]
-        # FK_ee = T_world_object · grasp · T_ee_grasp⁻¹ (FORMATS' holding rule, inverted)
-        self.object_to_ee = np.asarray(grasp, dtype=float) @ invert(robot.T_ee_grasp)
-
-    def _error(self, q: np.ndarray, target: pin.SE3) -> tuple[np.ndarray, pin.SE3, np.ndarray]:
-        qp = self.robot.configuration(q)
-        pin.framesForwardKinematics(self.robot.model, self.data, qp)
-        err_se3 = self.data.oMf[self.fid].actInv(target)
-        return pin.log6(err_se3).vector, err_se3, qp
+        self.ik = compiled_ik(robot)
+        self.grasp = np.asarray(grasp, dtype=float)  # grasp frame = T_world_object · grasp
 
     def solve(self, T_object: Transform, q_from: np.ndarray, q_ref: np.ndarray, iterations: int = 30,
               damping: float = 1e-6, pull: float = 0.5, null_rounds: int = 4) -> np.ndarray | None:
         """A configuration near `q_from` that holds the object at `T_object`: Newton steps
-        with step halving (never a step that makes the error grow), then a few null-space
-        steps toward `q_ref` (each at most a quarter of the joint-step rule), re-converged."""
-        T = T_object @ self.object_to_ee
-        target = pin.SE3(T[:3, :3].copy(), T[:3, 3].copy())
-        robot = self.robot
-        q = np.clip(q_from, robot.lower, robot.upper)
-        err, err_se3, qp = self._error(q, target)
-        nulls = 0
-        for _ in range(iterations):
-            J = pin.computeFrameJacobian(robot.model, self.data, qp, self.fid, pin.ReferenceFrame.LOCAL)[:, self.cols]
-            J = pin.Jlog6(err_se3.inverse()) @ J
-            pinv = J.T @ np.linalg.inv(J @ J.T + damping * np.eye(6))
-            if np.linalg.norm(err[:3]) < _TOL_M and np.linalg.norm(err[3:]) < _TOL_RAD:
-                if nulls >= null_rounds:
-                    return q
-                nulls += 1
-                step = (np.eye(robot.nq) - pinv @ J) @ (pull * (q_ref - q))
-                biggest = float(np.max(np.abs(step)))
-                if biggest < 1e-5:
-                    return q
-                if biggest > 0.25 * MAX_JOINT_STEP:
-                    step *= 0.25 * MAX_JOINT_STEP / biggest
-                q = np.clip(q + step, robot.lower, robot.upper)
-                err, err_se3, qp = self._error(q, target)
-                continue
-            dq = pinv @ err
-            biggest = float(np.max(np.abs(dq)))
-            if biggest > 0.1:
-                dq *= 0.1 / biggest
-            norm0 = float(np.linalg.norm(err))
-            for _halving in range(5):
-                trial = np.clip(q + dq, robot.lower, robot.upper)
-                e1, s1, p1 = self._error(trial, target)
-                if float(np.linalg.norm(e1)) < norm0:
-                    break
-                dq *= 0.5
-            else:
-                return None
-            q, err, err_se3, qp = trial, e1, s1, p1
-        ok = np.linalg.norm(err[:3]) < 10 * _TOL_M and np.linalg.norm(err[3:]) < 10 * _TOL_RAD
-        return q if ok else None
+        with step halving (never a step that makes the error grow, each at most 0.1 per
+        joint), then a few null-space steps toward `q_ref` (each at most a quarter of the
+        joint-step rule), re-converged; None unless within 10x the tolerance at the end."""
+        return self.ik.follow(T_object @ self.grasp, q_from, q_ref, iterations, damping, pull, null_rounds,
+                              _TOL_M, _TOL_RAD, 0.1, 0.25 * MAX_JOINT_STEP)
 
 
 def straight_held_path(robot: RobotModel, data: pin.Data, q_start: Sequence[float], q_goal: Sequence[float],

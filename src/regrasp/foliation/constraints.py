@@ -243,35 +243,49 @@ def object_width_along(parts: Sequence[Part], grasp: Transform, *, pad_half_leng
     held by the handle closes on the handle, not on the head. The fingers close
     symmetrically about the grasp origin, so the opening is twice the farther extent.
     """
-    g = np.asarray(grasp, dtype=float)
-    origin = g[:3, 3]
-    axis, along, across = g[:3, 1], g[:3, 0], g[:3, 2]
+    return float(object_widths_along(parts, np.asarray(grasp, dtype=float)[None], pad_half_length_m=pad_half_length_m,
+                                     pad_half_height_m=pad_half_height_m)[0])
 
-    def reaches(part: Part) -> bool:
-        for direction, half in ((along, pad_half_length_m), (across, pad_half_height_m)):
-            lo, hi = _support(part, direction)
-            c = float(direction @ origin)
-            if hi < c - half or lo > c + half:
-                return False
-        return True
 
-    c = float(axis @ origin)
-    extents: list[tuple[float, float]] = []
+def object_widths_along(parts: Sequence[Part], grasps: np.ndarray, *, pad_half_length_m: float = 0.03,
+                        pad_half_height_m: float = 0.0135, chunk: int = 64) -> np.ndarray:
+    """(K,) `object_width_along` of many grasps (K, 4, 4) at once: a perceived object's
+    mesh vertices are tested against every grasp's slab in blocks of `chunk` grasps."""
+    G = np.asarray(grasps, dtype=float).reshape(-1, 4, 4)
+    origin = G[:, :3, 3]
+    frame = G[:, :3, :3][:, :, [0, 2, 1]]          # columns: along the fingers (x), across (z), closing axis (y)
+    c = np.sum(G[:, :3, 1] * origin, axis=1)       # the grasp origin on the closing axis
+    lo, hi = np.full(len(G), np.inf), np.full(len(G), -np.inf)
     for part in parts:
         if isinstance(part.shape, TriangleMesh):
             # a perceived object is one mesh: only the vertices inside the slab count
             # (its height-map mesh has a vertex at every grid corner, so they sample it)
-            v = part.shape.vertices @ part.pose[:3, :3].T + part.pose[:3, 3] - origin
-            inside = (np.abs(v @ along) <= pad_half_length_m) & (np.abs(v @ across) <= pad_half_height_m)
-            if inside.any():
-                proj = v[inside] @ axis + c
-                extents.append((float(proj.min()), float(proj.max())))
-        elif reaches(part):
-            clipped = _slab_extent(part, origin, ((along, pad_half_length_m), (across, pad_half_height_m)), axis)
-            if clipped is not None:
-                extents.append(clipped)
-    if not extents:
-        extents = [_support(p, axis) for p in parts]
-    lo = min(e[0] for e in extents)
-    hi = max(e[1] for e in extents)
-    return 2.0 * max(hi - c, c - lo, 0.0)
+            v = part.shape.vertices @ part.pose[:3, :3].T + part.pose[:3, 3]
+            for k0 in range(0, len(G), chunk):
+                sl = slice(k0, k0 + chunk)
+                local = v[None] @ frame[sl] - origin[sl, None, :] @ frame[sl]   # (k, N, 3)
+                inside = (np.abs(local[..., 0]) <= pad_half_length_m) & (np.abs(local[..., 1]) <= pad_half_height_m)
+                proj = local[..., 2] + c[sl, None]
+                lo[sl] = np.minimum(lo[sl], np.where(inside, proj, np.inf).min(axis=1, initial=np.inf))
+                hi[sl] = np.maximum(hi[sl], np.where(inside, proj, -np.inf).max(axis=1, initial=-np.inf))
+        else:
+            for k, g in enumerate(G):
+                clipped = _primitive_extent(part, g, pad_half_length_m, pad_half_height_m)
+                if clipped is not None:
+                    lo[k], hi[k] = min(lo[k], clipped[0]), max(hi[k], clipped[1])
+    for k in np.flatnonzero(~np.isfinite(lo)):  # no part reaches the pads: the whole object's extent
+        extents = [_support(p, G[k, :3, 1]) for p in parts]
+        lo[k], hi[k] = min(e[0] for e in extents), max(e[1] for e in extents)
+    return 2.0 * np.maximum(np.maximum(hi - c, c - lo), 0.0)
+
+
+def _primitive_extent(part: Part, grasp: np.ndarray, pad_half_length_m: float,
+                      pad_half_height_m: float) -> tuple[float, float] | None:
+    """Extent along a grasp's closing axis of a primitive part cut to the pads' slab (None: outside it)."""
+    origin, axis, along, across = grasp[:3, 3], grasp[:3, 1], grasp[:3, 0], grasp[:3, 2]
+    for direction, half in ((along, pad_half_length_m), (across, pad_half_height_m)):
+        lo, hi = _support(part, direction)
+        c = float(direction @ origin)
+        if hi < c - half or lo > c + half:
+            return None
+    return _slab_extent(part, origin, ((along, pad_half_length_m), (across, pad_half_height_m)), axis)

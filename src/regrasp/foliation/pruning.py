@@ -34,7 +34,7 @@ from ..collision import coal_shape
 from ..geometry import invert
 from ..robots import RobotModel
 from ..specs import Box, Obstacle, Part, Shape, TableSpec
-from .constraints import object_width_along
+from .constraints import object_widths_along
 
 log = logging.getLogger(__name__)
 
@@ -142,8 +142,7 @@ def approach_ok(T_world_grasp: np.ndarray, table_top_m: float, approach_distance
 
 def fits_between_fingers(parts: tuple[Part, ...], grasps: np.ndarray, max_opening_m: float) -> np.ndarray:
     """(K,) whether the object fits between the open fingers of each grasp (object frame)."""
-    return np.array([object_width_along(parts, g) <= max_opening_m for g in np.asarray(grasps).reshape(-1, 4, 4)],
-                    dtype=bool)
+    return object_widths_along(parts, np.asarray(grasps, dtype=float).reshape(-1, 4, 4)) <= max_opening_m
 
 
 def _coal_tf(T: np.ndarray) -> coal.Transform3s:
