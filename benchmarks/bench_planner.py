@@ -36,7 +36,14 @@ summarised as the most such waypoints and the median and worst `travel / (start-
 source tree (e.g. a checkout of main before a change), in a subprocess with
 `PYTHONPATH=OTHER/src` that only plans and writes the plans (`--plans-only DIR`); this
 process then measures both sets of plans with its own checker and prints them side by side
-("before" = the other tree, "after" = this one). `--save-plans DIR` keeps this tree's plans.
+("before" = the other tree, "after" = this one), then the planning times side by side with
+the median speed-up. The other tree plans each scene right after this one (one subprocess
+per scene), so that changes in machine load hit both alike. `--save-plans DIR` keeps this
+tree's plans.
+
+Stages: under each run, where its planning time went (`plan.stats["stage_time_s"]`,
+`regrasp.stages`): perception, intersections, task planning, motion and overhead; the per
+scene medians follow the summary.
 """
 
 from __future__ import annotations
@@ -91,6 +98,7 @@ class Run:
     intersection_time_s: float | None = None
     perception_time_s: float | None = None
     loop_time_s: float | None = None
+    stage_time_s: dict[str, float] | None = None
     segments: int = 0
     slides: int = 0
     grasp_quality: str | None = None
@@ -217,6 +225,8 @@ def measure(scene: Scene, planner_name: str, seed: int, plan, wall: float) -> Ru
               pairs_tried=inter.get("pairs_tried"), intersection_time_s=inter.get("time_s"),
               segments=len(plan.segments), slides=sum(s.action == "slide" for s in plan.segments),
               grasp_quality=st.get("grasp_quality"))
+    stages = st.get("stage_time_s")
+    run.stage_time_s = dict(stages) if stages else None
     perception = st.get("perception_time_s") or {}
     if perception:
         run.perception_time_s = round(sum(float(v) for v in perception.values()), 3)
@@ -255,9 +265,26 @@ def summarize(runs: Sequence[Run]) -> dict:
         "median_reachable_pairs": median([r.reachable_pairs for r in runs]),
         "median_intersection_time_s": median([r.intersection_time_s for r in runs]),
         "median_loop_time_s": median([r.loop_time_s for r in runs]),
+        "median_stage_time_s": {k: median([(r.stage_time_s or {}).get(k) for r in runs if r.stage_time_s])
+                                for k in stage_columns()},
         "plans_with_slides": sum(r.slides > 0 for r in ok),
         "true_torque_over_limit": sum(r.true_torque_over_limit for r in ok),
     }
+
+
+def stage_columns() -> tuple[str, ...]:
+    """Where a plan's time goes (`plan.stats["stage_time_s"]`, `regrasp.stages`); imported
+    here, not at the top, so that `--plans-only` still runs against an older source tree."""
+    from regrasp.stages import STAGES  # noqa: PLC0415
+
+    return (*STAGES, "overhead")
+
+
+def stages_text(stages: dict | None) -> str:
+    """`perception 0.41 intersections 0.62 ...` (s), or `-` for a plan without the breakdown."""
+    if not stages:
+        return "-"
+    return " ".join(f"{k} {_f(stages.get(k))}" for k in stage_columns())
 
 
 def _f(value, spec: str = ".2f") -> str:
@@ -291,6 +318,7 @@ def print_run(r: Run) -> None:
                      time=_f(r.planning_time_s), loop=_f(r.loop_time_s), replans=_f(r.task_replans, "d"), queries=_f(r.motion_queries, "d"),
                      mdp=mdp, pairs=pairs, inter=_f(r.intersection_time_s), slides=r.slides,
                      grasp=r.grasp_quality or "-", check=check), flush=True)
+    print(f"{'':<22} stages (s): {stages_text(r.stage_time_s)}", flush=True)
 
 
 def print_summary(per_scene: dict, per_planner: dict) -> None:
@@ -304,6 +332,10 @@ def print_summary(per_scene: dict, per_planner: dict) -> None:
                   f"{_f(s['median_planning_time_s']):>7} {_f(s['median_solved_time_s']):>8} "
                   f"{_f(s['median_loop_time_s']):>7} {_f(s['median_task_replans'], '.1f'):>7} {_f(s['median_motion_queries'], '.1f'):>7} "
                   f"{_f(s['median_mdp_states'], '.0f'):>10} {s['plans_with_slides']:>6}")
+    print("\nper scene, median seconds per stage (perception, intersections, task planning, motion, overhead)")
+    for scene, by_planner in per_scene.items():
+        for planner, s in by_planner.items():
+            print(f"{scene[:22]:<22} {planner:<18} {stages_text(s['median_stage_time_s'])}")
     print("\nper planner (all scenes and seeds)")
     print(head)
     for planner, s in per_planner.items():
@@ -362,18 +394,26 @@ def plans_only(args: argparse.Namespace, files: Sequence[Path]) -> int:
     return 0
 
 
-def compare(args: argparse.Namespace, files: Sequence[Path], runs: Sequence[Run]) -> dict:
-    """Plan the same runs with `--compare-src` in a subprocess; measure its plans here."""
+def plan_before(args: argparse.Namespace, files: Sequence[Path], folder: Path) -> None:
+    """Plan runs of `files` with `--compare-src` in a subprocess that writes the plans to `folder`."""
     src = args.compare_src.resolve()
-    folder = Path(tempfile.mkdtemp(prefix="bench-planner-before-"))
     cmd = [sys.executable, str(Path(__file__).resolve()), "--plans-only", str(folder), "--seeds", str(args.seeds),
            "--planners", ",".join(args.planners), "--com", args.com, "--time-limit", str(args.time_limit),
            "--scenes", ",".join(str(f.resolve()) for f in files)]
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(src), str(Path(__file__).resolve().parent)]))
-    print(f"\nbefore: planning the same runs with {src} ...", flush=True)
     done = subprocess.run(cmd, env=env, capture_output=True, text=True)
     if done.returncode != 0:
         print(done.stdout + done.stderr, file=sys.stderr)
+
+
+def compare(args: argparse.Namespace, files: Sequence[Path], runs: Sequence[Run], folder: Path | None = None) -> dict:
+    """Measure here the plans of the same runs by `--compare-src` (planned into `folder`
+    scene by scene, interleaved with this tree's, or now, in one subprocess, without one)."""
+    src = args.compare_src.resolve()
+    if folder is None:
+        folder = Path(tempfile.mkdtemp(prefix="bench-planner-before-"))
+        print(f"\nbefore: planning the same runs with {src} ...", flush=True)
+        plan_before(args, files, folder)
     before: list[Run] = []
     for run in runs:
         path = plan_file(folder, run.scene, run.planner, run.seed)
@@ -386,8 +426,9 @@ def compare(args: argparse.Namespace, files: Sequence[Path], runs: Sequence[Run]
         wall = float(wall_file.read_text()) if wall_file.is_file() else 0.0
         before.append(measure(Scene.from_spec(spec), run.planner, run.seed, read_plan(path), wall))
     print_comparison(before, runs)
+    times = print_time_comparison(before, runs)
     return {"source": str(src), "before": slide_summary(before), "after": slide_summary(runs),
-            "before_runs": [asdict(r) for r in before]}
+            "times": times, "before_runs": [asdict(r) for r in before]}
 
 
 def _slides_text(r: Run) -> str:
@@ -408,6 +449,30 @@ def print_comparison(before: Sequence[Run], after: Sequence[Run]) -> None:
         print(f"{name:<6}: {s['slides']} slides, {s['slides_off_table']} with the COM off the table (most "
               f"{s['max_com_off_table']} waypoints), travel/(start-to-end + 5 cm) median {_f(s['median_ratio'])} "
               f"worst {_f(s['worst_ratio'])}; solved and verified {sum(r.success for r in rs)}/{len(rs)}")
+
+
+def print_time_comparison(before: Sequence[Run], after: Sequence[Run]) -> dict:
+    """Planning time before | after per run (the same scene, planner and seed), the median
+    of each side and their ratio; success (solved and verified) on each side."""
+    print("\nplanning time, before | after (s), and the speed-up")
+    ratios = []
+    for b, a in zip(before, after, strict=True):
+        ratio = (b.planning_time_s / a.planning_time_s) if b.planning_time_s and a.planning_time_s else None
+        if ratio is not None:
+            ratios.append(ratio)
+        print(f"{a.scene[:22]:<22} {a.planner:<8} {a.seed:>4}  {_f(b.planning_time_s):>7} {b.status:<8} | "
+              f"{_f(a.planning_time_s):>7} {a.status:<8}  x{_f(ratio, '.1f')}")
+    mb, ma = median([r.planning_time_s for r in before]), median([r.planning_time_s for r in after])
+    out = {"median_before_s": mb, "median_after_s": ma,
+           "median_ratio": round(mb / ma, 2) if mb and ma else None,
+           "median_per_run_ratio": round(statistics.median(ratios), 2) if ratios else None,
+           "success_before": sum(r.success for r in before), "success_after": sum(r.success for r in after),
+           "bad_before": sum(r.status == "solved" and not r.check_ok for r in before),
+           "bad_after": sum(r.status == "solved" and not r.check_ok for r in after), "runs": len(after)}
+    print(f"median planning time: before {_f(mb)} s, after {_f(ma)} s, x{_f(out['median_ratio'], '.1f')} "
+          f"(median of per-run ratios x{_f(out['median_per_run_ratio'], '.1f')}); solved and verified before "
+          f"{out['success_before']}/{len(before)}, after {out['success_after']}/{len(after)}")
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -433,6 +498,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.save_plans is not None:
         args.save_plans.mkdir(parents=True, exist_ok=True)
     print_header()
+    before_folder = Path(tempfile.mkdtemp(prefix="bench-planner-before-")) if args.compare_src is not None else None
     for path in files:
         spec = load_scene(path)
         scene = Scene.from_spec(spec)
@@ -447,6 +513,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                   shape=shape, observed=twin, label=label)
                     runs.append(run)
                     print_run(run)
+        if before_folder is not None:  # the other tree right after this one, so that load changes hit both alike
+            plan_before(args, [path], before_folder)
     scenes = list(dict.fromkeys(r.scene for r in runs))
     labels = list(dict.fromkeys(r.planner for r in runs))  # planner, or planner:shape
     per_scene = {s: {p: summarize([r for r in runs if r.scene == s and r.planner == p]) for p in labels}
@@ -462,7 +530,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "machine": info, "wall_s": round(time.perf_counter() - t0, 1),
     }
     if args.compare_src is not None:
-        summary["compare"] = compare(args, files, runs)
+        summary["compare"] = compare(args, files, runs, before_folder)
     if args.out is not None:
         args.out.write_text(json.dumps(summary, indent=1) + "\n")
     print(json.dumps(summary), flush=True)

@@ -104,3 +104,6 @@ class PoseIk:
     def cartesian(self, q0: ArrayLike, goal: ArrayLike, step_m: float, step_rad: float, max_joint_step: float,
                   tol_m: float, tol_rad: float, damping: float, max_step: float,
                   max_iterations: int) -> tuple[str, np.ndarray, float, int, int]: ...
+
+def slab_extents(vertices: ArrayLike, grasps: ArrayLike, half_length_m: float,
+                 half_height_m: float) -> tuple[np.ndarray, np.ndarray]: ...

@@ -877,3 +877,30 @@ cdef class PoseIk:
         path = np.asarray(<double[:out.size()]>out.data()).copy().reshape(n, self.nq) if out.size() else \
             np.zeros((0, self.nq))
         return CARTESIAN_STATUS[status], path, where, step, steps
+
+
+cdef extern from "_core/slab.hpp" namespace "regrasp" nogil:
+    void slab_extents_core "regrasp::slab_extents"(const double* V, int nv, const double* G, int ng,
+                                                   double half_length, double half_height, double* lo, double* hi)
+
+
+def slab_extents(vertices, grasps, half_length_m, half_height_m):
+    """(lo, hi), each (K,): per grasp (K, 4, 4), the extreme projections on its closing axis
+    (y) of the `vertices` (N, 3) inside the pads' slab (|x| <= half_length_m, |z| <=
+    half_height_m about the grasp origin); +inf / -inf where none is inside."""
+    cdef cnp.ndarray V = np.ascontiguousarray(real_array(vertices, "vertices"))
+    cdef cnp.ndarray G = np.ascontiguousarray(real_array(grasps, "grasps"))
+    if V.ndim != 2 or V.shape[1] != 3:
+        raise InvalidArgumentError("vertices", "must be (N, 3)", value=np.shape(V))
+    if G.ndim != 3 or G.shape[1] != 4 or G.shape[2] != 4:
+        raise InvalidArgumentError("grasps", "must be (K, 4, 4)", value=np.shape(G))
+    if not (np.all(np.isfinite(V)) and np.all(np.isfinite(G))):
+        raise InvalidArgumentError("vertices", "vertices and grasps must be finite")
+    cdef double L = _real(half_length_m, "half_length_m", 0.0, None, False)
+    cdef double H = _real(half_height_m, "half_height_m", 0.0, None, False)
+    cdef int nv = <int>V.shape[0], ng = <int>G.shape[0]
+    cdef cnp.ndarray lo = np.empty(ng, dtype=np.float64)
+    cdef cnp.ndarray hi = np.empty(ng, dtype=np.float64)
+    with nogil:
+        slab_extents_core(<double*>V.data, nv, <double*>G.data, ng, L, H, <double*>lo.data, <double*>hi.data)
+    return lo, hi

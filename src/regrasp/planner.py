@@ -65,6 +65,7 @@ from .perception import ComPredictor, GraspPredictor
 from .placements import SUPPORT_MARGIN_M, footprint_from_cloud, obstacle_footprints, placements_clear
 from .scene import Scene
 from .specs import SceneSpec
+from .stages import StageClock
 from .straight import object_travel_xy, plan_held_motion
 from .task import (Action, ActionKind, CombinedShaping, LiftTorqueShaping, MdpSettings, SlideShaping,
                    make_task_planner)
@@ -285,6 +286,7 @@ class _Run:
         self.motion = MotionPlanner(self.scene, self.settings.motion)  # re-made on the perceived object
         self.motion_queries = 0
         self.stats: dict = {}
+        self.clock = StageClock()
         self.activity = "perception"
         self.levels: list[_Level] = []
 
@@ -304,9 +306,10 @@ class _Run:
     def execute(self, t0: float) -> Plan:
         obj = self.scene.object
         try:
-            analysis = analyze(self.scene, self.perception_rng, settings=self.settings.perception(),
-                               grasp_predictor=self.owner.grasp_predictor, com_predictor=self.owner.com_predictor,
-                               deadline=self.deadline)
+            with self.clock("perception"):
+                analysis = analyze(self.scene, self.perception_rng, settings=self.settings.perception(),
+                                   grasp_predictor=self.owner.grasp_predictor, com_predictor=self.owner.com_predictor,
+                                   deadline=self.deadline)
         except DeadlineExceeded as exc:
             return self.finish(t0, PlanStatus.TIMEOUT, (), f"time ran out during {exc.stage}, before any "
                                "grasp or placement was examined")
@@ -375,14 +378,16 @@ class _Run:
     def new_level(self, analysis: GraspAnalysis) -> None:
         """The next level: more placements and grasps, its own generator; its first sampling slice."""
         index = len(self.levels)
-        level = _Level(index, self.level_placements(analysis, index))
+        with self.clock("intersections"):
+            level = _Level(index, self.level_placements(analysis, index))
         settings = self.level_settings(index)
         prior = self.levels[-1].inter if self.levels else None  # complete: levels are built one after another
         if index:
             self.say(f"level {index}: sampling {settings.max_grasps} grasps over {len(level.placements)} placements")
-        level.sampler = IntersectionSampler(self.scene, analysis.grasps.poses, analysis.high_quality,
-                                            analysis.effective_torques, level.placements, rng=self.level_rng(index),
-                                            settings=settings, prior=prior)
+        with self.clock("intersections"):
+            level.sampler = IntersectionSampler(self.scene, analysis.grasps.poses, analysis.high_quality,
+                                                analysis.effective_torques, level.placements,
+                                                rng=self.level_rng(index), settings=settings, prior=prior)
         self.levels.append(level)
         self.sample(analysis, level)
 
@@ -418,7 +423,9 @@ class _Run:
         """One slice of the level's sampling; then its proof (complete and no plan possible)
         or its task planner over what is sampled so far."""
         self.activity = f"intersection sampling (level {level.index})"
-        inter = level.sampler.advance(self.deadline, pairs=self.settings.first_slice_pairs * 2 ** min(level.slices, 20))
+        with self.clock("intersections"):
+            inter = level.sampler.advance(self.deadline,
+                                          pairs=self.settings.first_slice_pairs * 2 ** min(level.slices, 20))
         level.slices += 1
         level.inter, level.task, level.refined, level.candidates = inter, None, {}, None
         for lv in self.levels:  # every open level gets another turn with the new samples
@@ -456,9 +463,10 @@ class _Run:
         kind = "mtg" if self.settings.planner == "mtg" else "mdp"
         mdp_settings = self.settings.mdp or MdpSettings(shaping=CombinedShaping(
             (SlideShaping(penalty_per_rad=0.5), LiftTorqueShaping(max_holding_torque=self.scene.gripper.max_holding_torque))))
-        task = make_task_planner(inter, self.scene.q_init, planner=kind, mdp_settings=mdp_settings)
+        with self.clock("task_planning"):
+            task = make_task_planner(inter, self.scene.q_init, planner=kind, mdp_settings=mdp_settings)
+            first = task.next_sequence()
         self.stats["mdp"] = {"states": task.mdp.n_states, "actions": task.mdp.n_actions}
-        first = task.next_sequence()
         if not first.solved and not first.actions:
             # structural, before any motion was tried: over complete samples, a proof
             if complete:
@@ -482,7 +490,8 @@ class _Run:
         task, inter = level.task, level.inter
         self.activity = f"the task and motion loop (level {level.index})"
         while not self.deadline.expired():
-            sequence = task.next_sequence()
+            with self.clock("task_planning"):
+                sequence = task.next_sequence()
             if not sequence.actions or not sequence.solved:
                 # only after motion failures: not a proof (which failures were seen depends on the clock)
                 level.dead = f"no sequence left after motion failures ({sequence.reason})"
@@ -495,20 +504,25 @@ class _Run:
                 if self.deadline.expired():
                     return None
                 self.activity = f"a {action.kind.value} motion query (level {level.index})"
-                segment, impossible = self.refine(task.mdp, inter, action)
+                with self.clock("motion"):
+                    segment, impossible = self.refine(task.mdp, inter, action)
                 if segment is None:
-                    task.report(action, False, impossible=impossible)
+                    with self.clock("task_planning"):
+                        task.report(action, False, impossible=impossible)
                     level.last_failure = f"{action.kind.value} {action.id}"
                     self.say(f"  {action.kind.value} {action.id} failed{' (impossible)' if impossible else ''}: "
                              "re-planning")
                     level.failures_in_a_row += 1
                     complete = False
                     break
-                task.report(action, True)
+                with self.clock("task_planning"):
+                    task.report(action, True)
                 level.failures_in_a_row = 0
                 level.refined[action.id] = segment
             if complete:
-                segments = [level.refined[a.id] for a in sequence.actions] + self.place_and_release(task.mdp, inter, sequence.actions[-1])
+                with self.clock("motion"):
+                    ending = self.place_and_release(task.mdp, inter, sequence.actions[-1])
+                segments = [level.refined[a.id] for a in sequence.actions] + ending
                 self.stats["level"] = level.index
                 return self.finish(t0, PlanStatus.SOLVED, tuple(segments), None, task)
             if level.failures_in_a_row >= self.settings.stall_failures:
@@ -664,9 +678,11 @@ class _Run:
             level.cursor += 1
             grasp = inter.grasps[item.grasp_id]
             self.motion_queries += 1
-            transit = self.motion.plan(self.scene.q_init, item.q_pregrasp, object_pose=inter.placements[inter.start_placement],
-                                       situation=Situation.FREE, time_limit_s=self.query_limit(),
-                                       seed=int(self.rng.integers(2**31)))
+            with self.clock("motion"):
+                transit = self.motion.plan(self.scene.q_init, item.q_pregrasp,
+                                           object_pose=inter.placements[inter.start_placement],
+                                           situation=Situation.FREE, time_limit_s=self.query_limit(),
+                                           seed=int(self.rng.integers(2**31)))
             if not transit.solved:
                 level.last_failure = f"transit to grasp {item.grasp_id}"
                 continue
@@ -674,8 +690,10 @@ class _Run:
                 return None
             c = ManifoldConstraint.at(ConstraintKind.UPRIGHT, self.scene.robot, self.data, lift[-1], grasp)
             self.motion_queries += 1
-            carry = self.motion.plan(lift[-1], drop[-1], constraint=c, held_object=obj, situation=Situation.HOLDING_LIFTED,
-                                     time_limit_s=self.query_limit(), seed=int(self.rng.integers(2**31)))
+            with self.clock("motion"):
+                carry = self.motion.plan(lift[-1], drop[-1], constraint=c, held_object=obj,
+                                         situation=Situation.HOLDING_LIFTED, time_limit_s=self.query_limit(),
+                                         seed=int(self.rng.integers(2**31)))
             if not carry.solved:
                 level.last_failure = f"carry with grasp {item.grasp_id}"
                 continue
@@ -725,6 +743,7 @@ class _Run:
                task=None) -> Plan:
         stats = dict(self.stats)
         stats["planning_time_s"] = round(time.perf_counter() - t0, 4)
+        stats["stage_time_s"] = self.clock.breakdown(time.perf_counter() - t0)
         stats["motion_queries"] = self.motion_queries
         stats["task_replans"] = 0 if task is None else int(task.replans)
         stats["planner"] = self.settings.planner

@@ -32,6 +32,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 import pinocchio as pin
 
+from .. import _lazyprm
 from ..errors import InvalidArgumentError
 from ..geometry import Transform, invert
 from ..robots import RobotModel
@@ -248,26 +249,19 @@ def object_width_along(parts: Sequence[Part], grasp: Transform, *, pad_half_leng
 
 
 def object_widths_along(parts: Sequence[Part], grasps: np.ndarray, *, pad_half_length_m: float = 0.03,
-                        pad_half_height_m: float = 0.0135, chunk: int = 64) -> np.ndarray:
+                        pad_half_height_m: float = 0.0135) -> np.ndarray:
     """(K,) `object_width_along` of many grasps (K, 4, 4) at once: a perceived object's
-    mesh vertices are tested against every grasp's slab in blocks of `chunk` grasps."""
-    G = np.asarray(grasps, dtype=float).reshape(-1, 4, 4)
-    origin = G[:, :3, 3]
-    frame = G[:, :3, :3][:, :, [0, 2, 1]]          # columns: along the fingers (x), across (z), closing axis (y)
-    c = np.sum(G[:, :3, 1] * origin, axis=1)       # the grasp origin on the closing axis
+    mesh vertices are tested against every grasp's slab in the compiled core."""
+    G = np.ascontiguousarray(np.asarray(grasps, dtype=float).reshape(-1, 4, 4))
+    c = np.sum(G[:, :3, 1] * G[:, :3, 3], axis=1)  # the grasp origin on the closing axis
     lo, hi = np.full(len(G), np.inf), np.full(len(G), -np.inf)
     for part in parts:
         if isinstance(part.shape, TriangleMesh):
             # a perceived object is one mesh: only the vertices inside the slab count
             # (its height-map mesh has a vertex at every grid corner, so they sample it)
             v = part.shape.vertices @ part.pose[:3, :3].T + part.pose[:3, 3]
-            for k0 in range(0, len(G), chunk):
-                sl = slice(k0, k0 + chunk)
-                local = v[None] @ frame[sl] - origin[sl, None, :] @ frame[sl]   # (k, N, 3)
-                inside = (np.abs(local[..., 0]) <= pad_half_length_m) & (np.abs(local[..., 1]) <= pad_half_height_m)
-                proj = local[..., 2] + c[sl, None]
-                lo[sl] = np.minimum(lo[sl], np.where(inside, proj, np.inf).min(axis=1, initial=np.inf))
-                hi[sl] = np.maximum(hi[sl], np.where(inside, proj, -np.inf).max(axis=1, initial=-np.inf))
+            part_lo, part_hi = _lazyprm.slab_extents(v, G, pad_half_length_m, pad_half_height_m)
+            lo, hi = np.minimum(lo, part_lo), np.maximum(hi, part_hi)
         else:
             for k, g in enumerate(G):
                 clipped = _primitive_extent(part, g, pad_half_length_m, pad_half_height_m)
