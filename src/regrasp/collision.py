@@ -20,8 +20,10 @@ holding, lifted           allowed               forbidden
 from __future__ import annotations
 
 import math
+import threading
 import weakref
 import numbers
+from collections import OrderedDict
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from enum import Enum
@@ -163,6 +165,54 @@ def add_chain(world: _lazyprm.CollisionWorld, robot: RobotModel) -> None:
                         q_index.get(jid, -1), 0 if jid in g_ids else -1, travel if jid in g_ids else 0.0)
 
 
+def add_environment(world: _lazyprm.CollisionWorld, table: TableSpec | None, obstacles: Sequence[Obstacle]) -> None:
+    """The table and the obstacles into a world that has its robot; then the world is final."""
+    if table is not None:
+        _add(world, _lazyprm.ENV, 0, table.pose, shape_arrays(Box(size=table.size)), table=True)
+    for obs in obstacles:
+        _add(world, _lazyprm.ENV, 0, obs.pose, shape_arrays(obs.shape))
+    world.finalize()
+
+
+# ------------------------------------------------------------------ built checkers, shared
+
+_BUILT: "OrderedDict[tuple, tuple]" = OrderedDict()
+_BUILT_LOCK = threading.Lock()
+_ROBOT_WORLDS: "weakref.WeakKeyDictionary[RobotModel, _lazyprm.CollisionWorld]" = weakref.WeakKeyDictionary()
+BUILT_CHECKERS_KEPT = 4
+"""Robot-and-environment worlds `built_checker` keeps (least recently used dropped first)."""
+
+
+def built_checker(robot: RobotModel, table: TableSpec | None, obstacles: Sequence[Obstacle], *,
+                  resolution_m: float = DEFAULT_RESOLUTION_M) -> "CollisionChecker":
+    """A fresh checker (no object, gripper open, FREE) cloned from one built once per robot,
+    table and obstacles: building the robot's meshes takes ~0.5 s, a clone shares them.
+
+    The key is the identity of the robot, table and obstacle objects (specs are immutable);
+    the cache holds them, so an identity is never reused while its entry lives."""
+    obstacles = tuple(obstacles)
+    key = (id(robot), id(table), *map(id, obstacles), float(resolution_m))
+    with _BUILT_LOCK:
+        entry = _BUILT.get(key)
+        if entry is not None:
+            _BUILT.move_to_end(key)
+    if entry is None:
+        # the robot's own meshes are built once per robot; the environment goes into a copy
+        bare = _ROBOT_WORLDS.get(robot)
+        if bare is None:
+            bare = CollisionChecker(robot, None, (), resolution_m=resolution_m).world
+            _ROBOT_WORLDS[robot] = bare
+        world = bare.clone()
+        add_environment(world, table, obstacles)
+        template = CollisionChecker(robot, table, obstacles, resolution_m=resolution_m, _world=world)
+        entry = (template, robot, table, obstacles)
+        with _BUILT_LOCK:
+            _BUILT[key] = entry
+            while len(_BUILT) > BUILT_CHECKERS_KEPT:
+                _BUILT.popitem(last=False)
+    return entry[0].clone()
+
+
 # ------------------------------------------------------------------ the checker
 
 class CollisionChecker:
@@ -215,11 +265,7 @@ class CollisionChecker:
                 world.set_finger(i, True)
         for a, b in self.robot.self_collision_pairs:
             world.add_self_pair(a, b)
-        if self.table is not None:
-            _add(world, _lazyprm.ENV, 0, self.table.pose, shape_arrays(Box(size=self.table.size)), table=True)
-        for obs in self.obstacles:
-            _add(world, _lazyprm.ENV, 0, obs.pose, shape_arrays(obs.shape))
-        world.finalize()
+        add_environment(world, self.table, self.obstacles)
 
     def clone(self) -> "CollisionChecker":
         """A fresh checker on the same robot and environment, sharing the built geometry.

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from . import _lazyprm
-from .collision import CollisionChecker, Situation
+from .collision import CollisionChecker, Situation, built_checker
 from .errors import InvalidArgumentError
 from .foliation.constraints import ConstraintKind, ManifoldConstraint, UserConstraint, object_width_along
 from .geometry import Transform, invert
@@ -188,8 +188,8 @@ class MotionPlanner:
     def _fresh_checker(self) -> CollisionChecker:
         """A checker for a new manifold, cloned from one built per planner (meshes built once)."""
         if self._template is None:
-            self._template = CollisionChecker(self.scene.robot, self.scene.table, self.scene.obstacles,
-                                              resolution_m=self.settings.resolution_m)
+            self._template = built_checker(self.scene.robot, self.scene.table, self.scene.obstacles,
+                                           resolution_m=self.settings.resolution_m)
         return self._template.clone()
 
     # ---------------------------------------------------------------- manifolds

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .collision import DEFAULT_RESOLUTION_M, CollisionChecker, Situation
+from .collision import DEFAULT_RESOLUTION_M, CollisionChecker, Situation, built_checker
 from .errors import InvalidArgumentError
 from .robots import RobotModel, load_robot
 from .specs import GripperSpec, ObjectSpec, Obstacle, QuerySpec, SceneSpec, TableSpec
@@ -68,7 +68,7 @@ class Scene:
 
     def make_checker(self, *, resolution_m: float = DEFAULT_RESOLUTION_M, place_object: bool = True) -> CollisionChecker:
         """A collision checker for this scene; the object (if any) rests at its start pose."""
-        checker = CollisionChecker(self.robot, self.table, self.obstacles, resolution_m=resolution_m)
+        checker = built_checker(self.robot, self.table, self.obstacles, resolution_m=resolution_m)
         if self.object is not None and self.object.parts:  # an observed object has no parts to check
             checker.set_object(self.object.parts, self.object.name)
             if place_object and self.object.start is not None:
