@@ -91,7 +91,7 @@ def test_the_mtg_baseline_plans_over_the_same_foliation() -> None:
 def _without_timings(plan) -> dict:
     doc = plan_to_dict(plan)
     stats = dict(doc["stats"])
-    for key in ("planning_time_s", "perception_time_s"):
+    for key in ("planning_time_s", "perception_time_s", "stage_time_s"):
         stats.pop(key, None)
     inter = dict(stats.get("intersections", {}))
     inter.pop("time_s", None)
