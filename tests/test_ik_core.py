@@ -13,8 +13,8 @@ from regrasp.errors import InvalidArgumentError
 from regrasp.foliation.constraints import object_width_along, object_widths_along
 from regrasp.geometry import make_transform, rotation_angle
 from regrasp.kinematics import compiled_ik, grasp_pose
-from regrasp.robots import RobotModel
-from regrasp.specs import Box, Part, TableSpec, TriangleMesh
+from regrasp.robots import RobotModel, load_robot
+from regrasp.specs import Box, Part, RobotSpec, TableSpec, TriangleMesh
 from regrasp.stages import STAGES, StageClock
 
 FETCH_REACH = np.array([0.3, 0.3, -0.2, 1.5, 1.4, -1.5, 1.5, 0.0])
@@ -26,8 +26,17 @@ def test_the_compiled_frame_is_pinocchios_grasp_frame(request: pytest.FixtureReq
     data = robot.model.createData()
     ik = compiled_ik(robot)
     assert ik is compiled_ik(robot)  # built once per robot
-    for q in uniform_configs(robot, 20, seed=3):
+    Q = uniform_configs(robot, 20, seed=3)
+    for q, batch in zip(Q, ik.frames(Q)):
         np.testing.assert_allclose(ik.frame(q), grasp_pose(robot, data, q), atol=1e-12)
+        np.testing.assert_array_equal(batch, ik.frame(q))
+
+
+def test_a_built_in_robot_is_loaded_once_per_spec() -> None:
+    a, b = load_robot(RobotSpec(name="fetch")), load_robot(RobotSpec(name="fetch"))
+    assert a is b
+    other = load_robot(RobotSpec(name="fetch", grasp_frame=make_transform((0.01, 0.0, 0.0))))
+    assert other is not a and not np.allclose(other.T_ee_grasp, a.T_ee_grasp)
 
 
 @pytest.mark.parametrize("name", ["fetch", "panda"])

@@ -778,6 +778,17 @@ cdef extern from *:
 CARTESIAN_STATUS = ("ok", "no_ik", "jump")
 
 
+cdef cnp.ndarray _target(object T, str name):
+    """A finite 4x4 float64 target, contiguous: the cheap check of the IK's hot calls (their
+    callers build targets from transforms `check_transform` has already passed)."""
+    cdef cnp.ndarray arr = np.ascontiguousarray(T, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[0] != 4 or arr.shape[1] != 4:
+        raise InvalidArgumentError(name, "must be a 4x4 homogeneous transform", value=np.shape(arr))
+    if not np.all(np.isfinite(arr)):
+        raise InvalidArgumentError(name, "must be finite (a transform holds NaN or infinity)")
+    return arr
+
+
 cdef class PoseIk:
     """IK of one frame (`body`'s pose times `T_body_frame`) on a `CollisionWorld`'s chain
     (copied: the world may go), within the joint limits `lower`/`upper`; `continuous`
@@ -822,9 +833,22 @@ cdef class PoseIk:
         regrasp_ik_frame(self.core, <double*>a.data, <double*>out.data)
         return out
 
+    def frames(self, qs):
+        """The frame's world poses (N, 4, 4) at the configurations `qs` (N, nq)."""
+        cdef cnp.ndarray Q = np.ascontiguousarray(real_array(qs, "qs"), dtype=np.float64)
+        if Q.ndim != 2 or Q.shape[1] != self.nq or not np.all(np.isfinite(Q)):
+            raise InvalidArgumentError("qs", f"must be a finite (N, {self.nq}) array", value=np.shape(Q))
+        cdef cnp.ndarray out = np.empty((Q.shape[0], 4, 4), dtype=np.float64)
+        cdef double* qb = <double*>Q.data
+        cdef double* ob = <double*>out.data
+        cdef Py_ssize_t i, n = Q.shape[0]
+        for i in range(n):
+            regrasp_ik_frame(self.core, qb + i * self.nq, ob + 16 * i)
+        return out
+
     def solve(self, target, q0, tol_m, tol_rad, damping, max_step, max_iterations):
         """The joint vector damped least squares reaches from `q0`, or None."""
-        cdef cnp.ndarray M = _matrix(target, "target")
+        cdef cnp.ndarray M = _target(target, "target")
         cdef cnp.ndarray q = _joints(q0, self.nq, "q0").copy()
         cdef IkParams p = self._params(tol_m, tol_rad, damping, max_step, max_iterations)
         cdef Tf T = regrasp_ik_tf(<double*>M.data)
@@ -837,7 +861,7 @@ cdef class PoseIk:
                max_newton_step, null_step):
         """`regrasp.straight`'s follower: the joint vector near `q_from` holding `target`,
         pulled toward `q_ref` in the null space, or None."""
-        cdef cnp.ndarray M = _matrix(target, "target")
+        cdef cnp.ndarray M = _target(target, "target")
         cdef cnp.ndarray a = _joints(q_from, self.nq, "q_from")
         cdef cnp.ndarray r = _joints(q_ref, self.nq, "q_ref")
         cdef cnp.ndarray q = np.empty(self.nq, dtype=np.float64)

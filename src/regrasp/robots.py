@@ -20,6 +20,7 @@ import math
 import threading
 import warnings
 import xml.etree.ElementTree as ET
+from collections import OrderedDict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -731,4 +732,33 @@ def load_robot(spec: RobotSpec) -> RobotModel:
     if builder is None:
         raise RobotModelError(f"unknown robot {spec.name!r}; built-in robots: {sorted(BUILTIN_ROBOTS)}, "
                               "or give a urdf")
-    return builder(spec)
+    # A built-in robot is a function of its spec and never changes: scenes asking for the
+    # same one share it, and with it the compiled worlds and IK built for it.
+    key = _builtin_key(spec)
+    with _BUILTIN_LOCK:
+        robot = _BUILTIN_MODELS.get(key)
+        if robot is not None:
+            _BUILTIN_MODELS.move_to_end(key)
+            return robot
+    robot = builder(spec)
+    with _BUILTIN_LOCK:
+        _BUILTIN_MODELS[key] = robot
+        while len(_BUILTIN_MODELS) > BUILTIN_MODELS_KEPT:
+            _BUILTIN_MODELS.popitem(last=False)
+    return robot
+
+
+BUILTIN_MODELS_KEPT = 4
+"""Built-in robot models `load_robot` keeps for reuse (least recently used dropped first)."""
+_BUILTIN_MODELS: "OrderedDict[tuple, RobotModel]" = OrderedDict()
+_BUILTIN_LOCK = threading.Lock()
+
+
+def _builtin_key(spec: RobotSpec) -> tuple:
+    """Every field of a built-in robot's spec, as exact values (poses as bytes)."""
+    def pose(T: Transform | None) -> bytes | None:
+        return None if T is None else np.ascontiguousarray(T, dtype=float).tobytes()
+
+    q_init = None if spec.q_init is None else tuple(sorted((str(k), float(v)) for k, v in spec.q_init.items()))
+    return (spec.name, pose(spec.base), None if spec.planning_joints is None else tuple(spec.planning_joints), q_init,
+            spec.srdf, tuple(spec.package_dirs), spec.end_effector, pose(spec.grasp_frame))

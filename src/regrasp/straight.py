@@ -31,7 +31,7 @@ import pinocchio as pin
 
 from .collision import Situation
 from .foliation.constraints import ManifoldConstraint, object_pose
-from .geometry import Transform, wrap_angle, yaw_of
+from .geometry import Transform, invert, wrap_angle, yaw_of
 from .kinematics import compiled_ik
 from .motion import MAX_JOINT_STEP, MotionPlanner, MotionResult, MotionStats
 from .robots import RobotModel
@@ -202,7 +202,8 @@ def shorten_held_path(motion: MotionPlanner, path: np.ndarray, constraint: Manif
 
 
 def _travel(robot: RobotModel, data: pin.Data, path: np.ndarray, grasp: Transform) -> float:
-    return object_travel_xy(np.array([object_pose(robot, data, q, grasp) for q in path]))
+    """The held object's travel in the table plane along `path` (grasp frames from the compiled chain)."""
+    return object_travel_xy(compiled_ik(robot).frames(path) @ invert(grasp))
 
 
 def plan_held_motion(motion: MotionPlanner, q_start: np.ndarray, q_goal: np.ndarray,
