@@ -756,6 +756,10 @@ cdef extern from "_core/ik.hpp" namespace "regrasp" nogil:
                      double max_newton_step, double null_step)
         int cartesian(const double* q0, const Tf& goal, double step_m, double step_rad, double max_joint_step,
                       const IkParams& s, vector[double]& out, double& where, int& step, int& steps)
+        cbool follow_line(const double* q0, const double* q1, const Tf& T0, const Vec3& dp, double dyaw,
+                          const Tf& object_frame, int steps, int max_bisect, double max_joint_step, int iterations,
+                          double damping, double pull, int null_rounds, double tol_m, double tol_rad,
+                          double max_newton_step, double null_step, vector[double]& out)
 
 cdef extern from *:
     """
@@ -766,6 +770,7 @@ cdef extern from *:
       ik.body_frame = regrasp::tf_from_rowmajor(T);
     }
     static regrasp::Tf regrasp_ik_tf(const double* T) { return regrasp::tf_from_rowmajor(T); }
+    static regrasp::Vec3 regrasp_ik_vec(const double* v) { return regrasp::Vec3(v[0], v[1], v[2]); }
     static void regrasp_ik_frame(const regrasp::PoseIk& ik, const double* q, double* out) {
       std::vector<regrasp::Tf> bodies;
       regrasp::tf_to_rowmajor(ik.frame(q, bodies), out);
@@ -773,6 +778,9 @@ cdef extern from *:
     """
     void regrasp_ik_setup(PoseIkCore& ik, const World& w, int body, const double* T)
     Tf regrasp_ik_tf(const double* T)
+    cppclass Vec3 "regrasp::Vec3":
+        pass
+    Vec3 regrasp_ik_vec(const double* v)
     void regrasp_ik_frame(const PoseIkCore& ik, const double* q, double* out)
 
 CARTESIAN_STATUS = ("ok", "no_ik", "jump")
@@ -879,6 +887,43 @@ cdef class PoseIk:
             ok = self.core.follow(T, <double*>a.data, <double*>r.data, <double*>q.data, c_it, c_damp, c_pull,
                                   c_null, c_tm, c_tr, c_ns, c_nu)
         return q if ok else None
+
+    def follow_line(self, q0, q1, T0_object, dp, dyaw, object_frame, steps, max_bisect, max_joint_step, iterations,
+                    damping, pull, null_rounds, tol_m, tol_rad, max_newton_step, null_step):
+        """`regrasp.straight._follow` in one call: the waypoints (N, nq) from `q0` to `q1` that
+        carry the object from `T0_object` by `dp` (m, world) turning by `dyaw` (rad, about
+        world z) uniformly, the frame at `object_frame` in the object's frame; None where
+        the follower or the joint-step rule fails."""
+        cdef cnp.ndarray a = _joints(q0, self.nq, "q0")
+        cdef cnp.ndarray b = _joints(q1, self.nq, "q1")
+        cdef cnp.ndarray M0 = _target(T0_object, "T0_object")
+        cdef cnp.ndarray F = _target(object_frame, "object_frame")
+        cdef cnp.ndarray d = np.ascontiguousarray(real_array(dp, "dp"), dtype=np.float64).ravel()
+        if d.shape[0] != 3 or not np.all(np.isfinite(d)):
+            raise InvalidArgumentError("dp", "must be a finite 3-vector (m)", value=np.shape(d))
+        cdef double c_yaw = _real(dyaw, "dyaw")
+        cdef int c_steps = _integer(steps, "steps", 1, INT32_MAX)
+        cdef int c_bisect = _integer(max_bisect, "max_bisect", 0, 30)
+        cdef double c_mj = _real(max_joint_step, "max_joint_step", 0.0)
+        cdef int c_it = _integer(iterations, "iterations", 1, INT32_MAX)
+        cdef int c_null = _integer(null_rounds, "null_rounds", 0, INT32_MAX)
+        cdef double c_damp = _real(damping, "damping", 0.0, None, False)
+        cdef double c_pull = _real(pull, "pull", 0.0, None, False)
+        cdef double c_tm = _real(tol_m, "tol_m", 0.0)
+        cdef double c_tr = _real(tol_rad, "tol_rad", 0.0)
+        cdef double c_ns = _real(max_newton_step, "max_newton_step", 0.0)
+        cdef double c_nu = _real(null_step, "null_step", 0.0)
+        cdef Tf T0 = regrasp_ik_tf(<double*>M0.data)
+        cdef Tf Tg = regrasp_ik_tf(<double*>F.data)
+        cdef Vec3 v = regrasp_ik_vec(<double*>d.data)
+        cdef vector[double] out
+        cdef cbool ok
+        with nogil:
+            ok = self.core.follow_line(<double*>a.data, <double*>b.data, T0, v, c_yaw, Tg, c_steps, c_bisect, c_mj,
+                                       c_it, c_damp, c_pull, c_null, c_tm, c_tr, c_ns, c_nu, out)
+        if not ok:
+            return None
+        return np.asarray(<double[:out.size()]>out.data()).copy().reshape(-1, self.nq)
 
     def cartesian(self, q0, goal, step_m, step_rad, max_joint_step, tol_m, tol_rad, damping, max_step,
                   max_iterations):

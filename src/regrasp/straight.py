@@ -53,11 +53,6 @@ _TOL_M, _TOL_RAD = 1e-5, 1e-4  # IK accuracy on the object's pose
 _MAX_BISECT = 4                # halvings of a step whose joints jump
 
 
-def _rz(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def object_travel_xy(poses: np.ndarray) -> float:
     """Length (m) of the path of the object frame's origin in the table (xy) plane."""
     xy = np.asarray(poses)[:, :2, 3]
@@ -78,8 +73,15 @@ class _Follower:
         with step halving (never a step that makes the error grow, each at most 0.1 per
         joint), then a few null-space steps toward `q_ref` (each at most a quarter of the
         joint-step rule), re-converged; None unless within 10x the tolerance at the end."""
-        return self.ik.follow(T_object @ self.grasp, q_from, q_ref, iterations, damping, pull, null_rounds,
-                              _TOL_M, _TOL_RAD, 0.1, 0.25 * MAX_JOINT_STEP)
+        return self.ik.follow(T_object @ self.grasp, q_from, q_ref, *self.settings(iterations, damping, pull,
+                                                                                   null_rounds))
+
+    @staticmethod
+    def settings(iterations: int = 30, damping: float = 1e-6, pull: float = 0.5,
+                 null_rounds: int = 4) -> tuple:
+        """The follower's arguments after the poses: iterations, damping, pull, null-space
+        rounds, tolerances (m, rad), the largest Newton and null-space steps per joint."""
+        return iterations, damping, pull, null_rounds, _TOL_M, _TOL_RAD, 0.1, 0.25 * MAX_JOINT_STEP
 
 
 def straight_held_path(robot: RobotModel, data: pin.Data, q_start: Sequence[float], q_goal: Sequence[float],
@@ -110,38 +112,12 @@ def straight_held_path(robot: RobotModel, data: pin.Data, q_start: Sequence[floa
 
 def _follow(follower: _Follower, q0: np.ndarray, q1: np.ndarray, T0: Transform, dp: np.ndarray, dyaw: float,
             max_joint_step: float) -> np.ndarray | None:
-    """The straight motion of `straight_held_path` for one way of turning (`dyaw`, rad)."""
+    """The straight motion of `straight_held_path` for one way of turning (`dyaw`, rad):
+    `n` poses solved in turn, a step whose joints jump halved (at most `_MAX_BISECT`
+    times), the arm ending in `q1`'s configuration (the compiled core's `follow_line`)."""
     n = max(1, int(math.ceil(max(float(np.linalg.norm(dp)) / STEP_M, abs(dyaw) / STEP_RAD))))
-
-    def pose_at(t: float) -> Transform:
-        T = np.eye(4)
-        T[:3, :3] = _rz(dyaw * t) @ T0[:3, :3]
-        T[:3, 3] = T0[:3, 3] + t * dp
-        return T
-
-    path = [q0]
-    t_prev = 0.0
-    for k in range(1, n + 1):
-        pending = [k / n]
-        while pending:
-            t = pending[-1]
-            q_ref = q0 + t * (q1 - q0)
-            q = follower.solve(pose_at(t), path[-1], q_ref)
-            if q is None:
-                return None
-            jump = float(np.max(np.abs(q - path[-1])))
-            if jump > max_joint_step:
-                if (t - t_prev) * n > 1.0 / 2**_MAX_BISECT:
-                    pending.append(0.5 * (t_prev + t))
-                    continue
-                return None
-            path.append(q)
-            t_prev = pending.pop()
-    # the last solved pose is the goal's: the arm must have arrived in the goal's configuration
-    if float(np.max(np.abs(path[-1] - q1))) > max_joint_step:
-        return None
-    path[-1] = q1
-    return np.array(path)
+    return follower.ik.follow_line(q0, q1, T0, dp, dyaw, follower.grasp, n, _MAX_BISECT, max_joint_step,
+                                   *follower.settings())
 
 
 def shorten_held_path(motion: MotionPlanner, path: np.ndarray, constraint: ManifoldConstraint, *,

@@ -168,6 +168,53 @@ class PoseIk {
     return e.head<3>().norm() < 10 * tol_m && e.tail<3>().norm() < 10 * tol_rad;
   }
 
+  // The follower along a straight object motion (`regrasp.straight._follow`): the object
+  // at T0 moves by dp (world) while turning by dyaw about the world z axis, uniformly; the
+  // frame holds it through `object_frame` (the frame in the object's frame). Poses are
+  // solved `steps` times, each from the last waypoint with the null-space pull toward the
+  // straight joint-space blend of q0 and q1; a joint jump over max_joint_step halves the
+  // step (up to max_bisect times). The path must end within max_joint_step of q1, which
+  // becomes its last waypoint. True with the waypoints (row-major, q0 first) in `out`.
+  bool follow_line(const double* q0, const double* q1, const Tf& T0, const Vec3& dp, double dyaw,
+                   const Tf& object_frame, int steps, int max_bisect, double max_joint_step, int iterations,
+                   double damping, double pull, int null_rounds, double tol_m, double tol_rad,
+                   double max_newton_step, double null_step, std::vector<double>& out) const {
+    const int n = nq();
+    out.assign(q0, q0 + n);
+    std::vector<double> q(n), ref(n), last(n);
+    std::vector<double> pending;
+    double t_prev = 0.0;
+    for (int k = 1; k <= steps; ++k) {
+      pending.assign(1, (double)k / steps);
+      while (!pending.empty()) {
+        const double t = pending.back();
+        for (int i = 0; i < n; ++i) ref[i] = q0[i] + t * (q1[i] - q0[i]);
+        std::copy(out.end() - n, out.end(), last.begin());
+        const Tf pose{Eigen::AngleAxisd(dyaw * t, Vec3::UnitZ()).toRotationMatrix() * T0.R, T0.p + t * dp};
+        if (!follow(pose * object_frame, last.data(), ref.data(), q.data(), iterations, damping, pull, null_rounds,
+                    tol_m, tol_rad, max_newton_step, null_step))
+          return false;
+        double jump = 0.0;
+        for (int i = 0; i < n; ++i) jump = std::max(jump, std::abs(q[i] - last[i]));
+        if (jump > max_joint_step) {
+          if ((t - t_prev) * steps > 1.0 / (double)(1 << max_bisect)) {
+            pending.push_back(0.5 * (t_prev + t));
+            continue;
+          }
+          return false;
+        }
+        out.insert(out.end(), q.begin(), q.end());
+        t_prev = t;
+        pending.pop_back();
+      }
+    }
+    double off = 0.0;
+    for (int i = 0; i < n; ++i) off = std::max(off, std::abs(out[out.size() - n + i] - q1[i]));
+    if (off > max_joint_step) return false;
+    std::copy(q1, q1 + n, out.end() - n);
+    return true;
+  }
+
   // A joint path that moves the frame along a straight line (and a uniform rotation) from
   // its pose at q0 to `goal`: waypoints at most step_m / step_rad apart in the task space;
   // where the joints move more than max_joint_step between two solved poses, the pose
