@@ -744,6 +744,9 @@ cdef extern from "_core/ik.hpp" namespace "regrasp" nogil:
     cdef cppclass IkParams:
         double tol_m, tol_rad, damping, max_step
         int max_iterations
+    cdef cppclass FollowParams:
+        int iterations, null_rounds
+        double damping, pull, tol_m, tol_rad, max_newton_step, null_step
     cdef cppclass PoseIkCore "regrasp::PoseIk":
         PoseIkCore()
         int body
@@ -751,15 +754,12 @@ cdef extern from "_core/ik.hpp" namespace "regrasp" nogil:
         vector[char] continuous
         int nq()
         cbool solve(const Tf& target, double* q, const IkParams& s)
-        cbool follow(const Tf& target, const double* q_from, const double* q_ref, double* q, int iterations,
-                     double damping, double pull, int null_rounds, double tol_m, double tol_rad,
-                     double max_newton_step, double null_step)
+        cbool follow(const Tf& target, const double* q_from, const double* q_ref, double* q, const FollowParams& f)
         int cartesian(const double* q0, const Tf& goal, double step_m, double step_rad, double max_joint_step,
                       const IkParams& s, vector[double]& out, double& where, int& step, int& steps)
         cbool follow_line(const double* q0, const double* q1, const Tf& T0, const Vec3& dp, double dyaw,
-                          const Tf& object_frame, int steps, int max_bisect, double max_joint_step, int iterations,
-                          double damping, double pull, int null_rounds, double tol_m, double tol_rad,
-                          double max_newton_step, double null_step, vector[double]& out)
+                          const Tf& object_frame, int steps, int max_bisect, double max_joint_step,
+                          const FollowParams& f, vector[double]& out)
 
 cdef extern from *:
     """
@@ -784,6 +784,21 @@ cdef extern from *:
     void regrasp_ik_frame(const PoseIkCore& ik, const double* q, double* out)
 
 CARTESIAN_STATUS = ("ok", "no_ik", "jump")
+
+
+cdef FollowParams _follow_params(iterations, damping, pull, null_rounds, tol_m, tol_rad, max_newton_step,
+                                 null_step) except *:
+    """The straight follower's settings, each checked and named."""
+    cdef FollowParams f
+    f.iterations = _integer(iterations, "iterations", 1, INT32_MAX)
+    f.null_rounds = _integer(null_rounds, "null_rounds", 0, INT32_MAX)
+    f.damping = _real(damping, "damping", 0.0, None, False)
+    f.pull = _real(pull, "pull", 0.0, None, False)
+    f.tol_m = _real(tol_m, "tol_m", 0.0)
+    f.tol_rad = _real(tol_rad, "tol_rad", 0.0)
+    f.max_newton_step = _real(max_newton_step, "max_newton_step", 0.0)
+    f.null_step = _real(null_step, "null_step", 0.0)
+    return f
 
 
 cdef cnp.ndarray _target(object T, str name):
@@ -874,18 +889,11 @@ cdef class PoseIk:
         cdef cnp.ndarray r = _joints(q_ref, self.nq, "q_ref")
         cdef cnp.ndarray q = np.empty(self.nq, dtype=np.float64)
         cdef Tf T = regrasp_ik_tf(<double*>M.data)
-        cdef int c_it = _integer(iterations, "iterations", 1, INT32_MAX)
-        cdef int c_null = _integer(null_rounds, "null_rounds", 0, INT32_MAX)
-        cdef double c_damp = _real(damping, "damping", 0.0, None, False)
-        cdef double c_pull = _real(pull, "pull", 0.0, None, False)
-        cdef double c_tm = _real(tol_m, "tol_m", 0.0)
-        cdef double c_tr = _real(tol_rad, "tol_rad", 0.0)
-        cdef double c_ns = _real(max_newton_step, "max_newton_step", 0.0)
-        cdef double c_nu = _real(null_step, "null_step", 0.0)
+        cdef FollowParams f = _follow_params(iterations, damping, pull, null_rounds, tol_m, tol_rad,
+                                             max_newton_step, null_step)
         cdef cbool ok
         with nogil:
-            ok = self.core.follow(T, <double*>a.data, <double*>r.data, <double*>q.data, c_it, c_damp, c_pull,
-                                  c_null, c_tm, c_tr, c_ns, c_nu)
+            ok = self.core.follow(T, <double*>a.data, <double*>r.data, <double*>q.data, f)
         return q if ok else None
 
     def follow_line(self, q0, q1, T0_object, dp, dyaw, object_frame, steps, max_bisect, max_joint_step, iterations,
@@ -905,14 +913,8 @@ cdef class PoseIk:
         cdef int c_steps = _integer(steps, "steps", 1, INT32_MAX)
         cdef int c_bisect = _integer(max_bisect, "max_bisect", 0, 30)
         cdef double c_mj = _real(max_joint_step, "max_joint_step", 0.0)
-        cdef int c_it = _integer(iterations, "iterations", 1, INT32_MAX)
-        cdef int c_null = _integer(null_rounds, "null_rounds", 0, INT32_MAX)
-        cdef double c_damp = _real(damping, "damping", 0.0, None, False)
-        cdef double c_pull = _real(pull, "pull", 0.0, None, False)
-        cdef double c_tm = _real(tol_m, "tol_m", 0.0)
-        cdef double c_tr = _real(tol_rad, "tol_rad", 0.0)
-        cdef double c_ns = _real(max_newton_step, "max_newton_step", 0.0)
-        cdef double c_nu = _real(null_step, "null_step", 0.0)
+        cdef FollowParams f = _follow_params(iterations, damping, pull, null_rounds, tol_m, tol_rad,
+                                             max_newton_step, null_step)
         cdef Tf T0 = regrasp_ik_tf(<double*>M0.data)
         cdef Tf Tg = regrasp_ik_tf(<double*>F.data)
         cdef Vec3 v = regrasp_ik_vec(<double*>d.data)
@@ -920,7 +922,7 @@ cdef class PoseIk:
         cdef cbool ok
         with nogil:
             ok = self.core.follow_line(<double*>a.data, <double*>b.data, T0, v, c_yaw, Tg, c_steps, c_bisect, c_mj,
-                                       c_it, c_damp, c_pull, c_null, c_tm, c_tr, c_ns, c_nu, out)
+                                       f, out)
         if not ok:
             return None
         return np.asarray(<double[:out.size()]>out.data()).copy().reshape(-1, self.nq)

@@ -38,7 +38,18 @@ inline Mat3 rotation_exp(const Vec3& w) {
   return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
 }
 
-// Status of `PoseIk::cartesian`.
+// The straight follower's settings (`PoseIk::follow`).
+struct FollowParams {
+  int iterations = 30;            // Newton steps at most
+  double damping = 1e-6;          // on J J^T
+  double pull = 0.5;              // gain of the null-space pull toward the reference
+  int null_rounds = 4;            // null-space steps once within tolerance
+  double tol_m = 1e-5, tol_rad = 1e-4;
+  double max_newton_step = 0.1;   // largest joint change of a Newton step
+  double null_step = 0.0125;      // largest joint change of a null-space step
+};
+
+// Status of `PoseIk::cartesian` (and of `walk`).
 enum CartesianStatus : int { CARTESIAN_OK = 0, CARTESIAN_NO_IK = 1, CARTESIAN_JUMP = 2 };
 
 class PoseIk {
@@ -116,9 +127,10 @@ class PoseIk {
   // error grow (up to 5 halvings, each step at most max_newton_step per joint), then, once
   // within tolerance, `null_rounds` null-space steps toward q_ref (each at most null_step per
   // joint) re-converged after each. True with q when within 10x the tolerance at the end.
-  bool follow(const Tf& target, const double* q_from, const double* q_ref, double* q, int iterations,
-              double damping, double pull, int null_rounds, double tol_m, double tol_rad, double max_newton_step,
-              double null_step) const {
+  bool follow(const Tf& target, const double* q_from, const double* q_ref, double* q, const FollowParams& f) const {
+    const int iterations = f.iterations, null_rounds = f.null_rounds;
+    const double damping = f.damping, pull = f.pull, tol_m = f.tol_m, tol_rad = f.tol_rad;
+    const double max_newton_step = f.max_newton_step, null_step = f.null_step;
     const int n = nq();
     std::vector<Tf> bodies;
     std::vector<double> flat, trial(n);
@@ -168,46 +180,67 @@ class PoseIk {
     return e.head<3>().norm() < 10 * tol_m && e.tail<3>().norm() < 10 * tol_rad;
   }
 
-  // The follower along a straight object motion (`regrasp.straight._follow`): the object
-  // at T0 moves by dp (world) while turning by dyaw about the world z axis, uniformly; the
-  // frame holds it through `object_frame` (the frame in the object's frame). Poses are
-  // solved `steps` times, each from the last waypoint with the null-space pull toward the
-  // straight joint-space blend of q0 and q1; a joint jump over max_joint_step halves the
-  // step (up to max_bisect times). The path must end within max_joint_step of q1, which
-  // becomes its last waypoint. True with the waypoints (row-major, q0 first) in `out`.
-  bool follow_line(const double* q0, const double* q1, const Tf& T0, const Vec3& dp, double dyaw,
-                   const Tf& object_frame, int steps, int max_bisect, double max_joint_step, int iterations,
-                   double damping, double pull, int null_rounds, double tol_m, double tol_rad,
-                   double max_newton_step, double null_step, std::vector<double>& out) const {
+  // Solve poses at t = k/steps, k = 1..steps, each from the last waypoint: `solve(t, from,
+  // q)` fills q. Where the joints move more than max_joint_step, the pose halfway since the
+  // last waypoint is solved first, down to steps of 1/(steps 2^max_bisect); what still
+  // jumps is kept up to `keep_jump` and fails above it. The waypoints (row-major, q0 first)
+  // go to `out`; on a failure `t_fail` is where (no solution) or the jump, and `step` its k.
+  template <class Solve>
+  int walk(const double* q0, int steps, int max_bisect, double max_joint_step, double keep_jump, Solve solve,
+           std::vector<double>& out, double& t_fail, int& step) const {
     const int n = nq();
     out.assign(q0, q0 + n);
-    std::vector<double> q(n), ref(n), last(n);
-    std::vector<double> pending;
+    std::vector<double> q(n), last(n), pending;
     double t_prev = 0.0;
     for (int k = 1; k <= steps; ++k) {
       pending.assign(1, (double)k / steps);
       while (!pending.empty()) {
         const double t = pending.back();
-        for (int i = 0; i < n; ++i) ref[i] = q0[i] + t * (q1[i] - q0[i]);
         std::copy(out.end() - n, out.end(), last.begin());
-        const Tf pose{Eigen::AngleAxisd(dyaw * t, Vec3::UnitZ()).toRotationMatrix() * T0.R, T0.p + t * dp};
-        if (!follow(pose * object_frame, last.data(), ref.data(), q.data(), iterations, damping, pull, null_rounds,
-                    tol_m, tol_rad, max_newton_step, null_step))
-          return false;
+        if (!solve(t, last.data(), q.data())) {
+          t_fail = t;
+          step = k;
+          return CARTESIAN_NO_IK;
+        }
         double jump = 0.0;
         for (int i = 0; i < n; ++i) jump = std::max(jump, std::abs(q[i] - last[i]));
-        if (jump > max_joint_step) {
-          if ((t - t_prev) * steps > 1.0 / (double)(1 << max_bisect)) {
-            pending.push_back(0.5 * (t_prev + t));
-            continue;
-          }
-          return false;
+        if (jump > max_joint_step && (t - t_prev) * steps > 1.0 / (double)(1 << max_bisect)) {
+          pending.push_back(0.5 * (t_prev + t));
+          continue;
+        }
+        if (jump > keep_jump) {
+          t_fail = jump;
+          step = k;
+          return CARTESIAN_JUMP;
         }
         out.insert(out.end(), q.begin(), q.end());
         t_prev = t;
         pending.pop_back();
       }
     }
+    return CARTESIAN_OK;
+  }
+
+  // The follower along a straight object motion (`regrasp.straight._follow`): the object
+  // at T0 moves by dp (world) while turning by dyaw about the world z axis, uniformly; the
+  // frame holds it through `object_frame` (the frame in the object's frame). Each pose is
+  // solved with the null-space pull toward the straight joint-space blend of q0 and q1; a
+  // step whose joints still jump after max_bisect halvings fails, and the path must end
+  // within max_joint_step of q1, which becomes its last waypoint. True with the waypoints.
+  bool follow_line(const double* q0, const double* q1, const Tf& T0, const Vec3& dp, double dyaw,
+                   const Tf& object_frame, int steps, int max_bisect, double max_joint_step, const FollowParams& f,
+                   std::vector<double>& out) const {
+    const int n = nq();
+    std::vector<double> ref(n);
+    auto solve = [&](double t, const double* from, double* q) {
+      for (int i = 0; i < n; ++i) ref[i] = q0[i] + t * (q1[i] - q0[i]);
+      const Tf pose{Eigen::AngleAxisd(dyaw * t, Vec3::UnitZ()).toRotationMatrix() * T0.R, T0.p + t * dp};
+      return follow(pose * object_frame, from, ref.data(), q, f);
+    };
+    double where = 0.0;
+    int step = 0;
+    if (walk(q0, steps, max_bisect, max_joint_step, max_joint_step, solve, out, where, step) != CARTESIAN_OK)
+      return false;
     double off = 0.0;
     for (int i = 0; i < n; ++i) off = std::max(off, std::abs(out[out.size() - n + i] - q1[i]));
     if (off > max_joint_step) return false;
@@ -229,39 +262,11 @@ class PoseIk {
     const Vec3 w = rotation_log(T0.R.transpose() * goal.R);
     const Vec3 dp = goal.p - T0.p;
     steps = std::max(1, (int)std::ceil(std::max(dp.norm() / step_m, w.norm() / step_rad)));
-    out.assign(q0, q0 + n);
-    std::vector<double> qk(n);
-    std::vector<double> pending;
-    double t_prev = 0.0;
-    for (int k = 1; k <= steps; ++k) {
-      pending.assign(1, (double)k / steps);
-      while (!pending.empty()) {
-        const double t = pending.back();
-        const double* last = out.data() + out.size() - n;
-        std::copy(last, last + n, qk.begin());
-        const Tf Tk{T0.R * rotation_exp(w * t), T0.p + dp * t};
-        if (!solve(Tk, qk.data(), s)) {
-          where = t;
-          step = k;
-          return CARTESIAN_NO_IK;
-        }
-        double jump = 0.0;
-        for (int i = 0; i < n; ++i) jump = std::max(jump, std::abs(qk[i] - last[i]));
-        if (jump > max_joint_step && (t - t_prev) * steps > 1.0 / 16) {
-          pending.push_back(0.5 * (t_prev + t));
-          continue;
-        }
-        if (jump > 4 * max_joint_step) {
-          where = jump;
-          step = k;
-          return CARTESIAN_JUMP;
-        }
-        out.insert(out.end(), qk.begin(), qk.end());
-        t_prev = t;
-        pending.pop_back();
-      }
-    }
-    return CARTESIAN_OK;
+    auto solve = [&](double t, const double* from, double* q) {
+      std::copy(from, from + n, q);
+      return this->solve(Tf{T0.R * rotation_exp(w * t), T0.p + dp * t}, q, s);
+    };
+    return walk(q0, steps, 4, max_joint_step, 4 * max_joint_step, solve, out, where, step);
   }
 };
 
