@@ -801,3 +801,242 @@ cdef class LazyPRM:
         out.path = np.array([path[i] for i in range(path.size())], dtype=np.float64).reshape(n, self.nq)
         out.stats = _core_stats(st)
         return out
+
+# ------------------------------------------------------------------ inverse kinematics
+# (speed, issue 15: the Newton iterations of regrasp.kinematics and regrasp.straight)
+
+cdef extern from "_core/ik.hpp" namespace "regrasp" nogil:
+    cdef cppclass IkParams:
+        double tol_m, tol_rad, damping, max_step
+        int max_iterations
+    cdef cppclass FollowParams:
+        int iterations, null_rounds
+        double damping, pull, tol_m, tol_rad, max_newton_step, null_step
+    cdef cppclass PoseIkCore "regrasp::PoseIk":
+        PoseIkCore()
+        int body
+        vector[double] lower, upper
+        vector[char] continuous
+        int nq()
+        cbool solve(const Tf& target, double* q, const IkParams& s)
+        cbool follow(const Tf& target, const double* q_from, const double* q_ref, double* q, const FollowParams& f)
+        int cartesian(const double* q0, const Tf& goal, double step_m, double step_rad, double max_joint_step,
+                      const IkParams& s, vector[double]& out, double& where, int& step, int& steps)
+        cbool follow_line(const double* q0, const double* q1, const Tf& T0, const Vec3& dp, double dyaw,
+                          const Tf& object_frame, int steps, int max_bisect, double max_joint_step,
+                          const FollowParams& f, vector[double]& out)
+
+cdef extern from *:
+    """
+    #include "_core/ik.hpp"
+    static void regrasp_ik_setup(regrasp::PoseIk& ik, const regrasp::World& w, int body, const double* T) {
+      ik.chain = w.chain;
+      ik.body = body;
+      ik.body_frame = regrasp::tf_from_rowmajor(T);
+    }
+    static regrasp::Tf regrasp_ik_tf(const double* T) { return regrasp::tf_from_rowmajor(T); }
+    static regrasp::Vec3 regrasp_ik_vec(const double* v) { return regrasp::Vec3(v[0], v[1], v[2]); }
+    static void regrasp_ik_frame(const regrasp::PoseIk& ik, const double* q, double* out) {
+      std::vector<regrasp::Tf> bodies;
+      regrasp::tf_to_rowmajor(ik.frame(q, bodies), out);
+    }
+    """
+    void regrasp_ik_setup(PoseIkCore& ik, const World& w, int body, const double* T)
+    Tf regrasp_ik_tf(const double* T)
+    cppclass Vec3 "regrasp::Vec3":
+        pass
+    Vec3 regrasp_ik_vec(const double* v)
+    void regrasp_ik_frame(const PoseIkCore& ik, const double* q, double* out)
+
+CARTESIAN_STATUS = ("ok", "no_ik", "jump")
+
+
+cdef FollowParams _follow_params(iterations, damping, pull, null_rounds, tol_m, tol_rad, max_newton_step,
+                                 null_step) except *:
+    """The straight follower's settings, each checked and named."""
+    cdef FollowParams f
+    f.iterations = _integer(iterations, "iterations", 1, INT32_MAX)
+    f.null_rounds = _integer(null_rounds, "null_rounds", 0, INT32_MAX)
+    f.damping = _real(damping, "damping", 0.0, None, False)
+    f.pull = _real(pull, "pull", 0.0, None, False)
+    f.tol_m = _real(tol_m, "tol_m", 0.0)
+    f.tol_rad = _real(tol_rad, "tol_rad", 0.0)
+    f.max_newton_step = _real(max_newton_step, "max_newton_step", 0.0)
+    f.null_step = _real(null_step, "null_step", 0.0)
+    return f
+
+
+cdef cnp.ndarray _target(object T, str name):
+    """A finite 4x4 float64 target, contiguous: the cheap check of the IK's hot calls (their
+    callers build targets from transforms `check_transform` has already passed)."""
+    cdef cnp.ndarray arr = np.ascontiguousarray(T, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[0] != 4 or arr.shape[1] != 4:
+        raise InvalidArgumentError(name, "must be a 4x4 homogeneous transform", value=np.shape(arr))
+    if not np.all(np.isfinite(arr)):
+        raise InvalidArgumentError(name, "must be finite (a transform holds NaN or infinity)")
+    return arr
+
+
+cdef class PoseIk:
+    """IK of one frame (`body`'s pose times `T_body_frame`) on a `CollisionWorld`'s chain
+    (copied: the world may go), within the joint limits `lower`/`upper`; `continuous`
+    joints wrap instead. `regrasp.kinematics` builds one per robot; use that."""
+
+    cdef PoseIkCore core
+    cdef int nq
+
+    def __init__(self, CollisionWorld world, body, T_body_frame, lower, upper, continuous):
+        cdef int c_body = _index(body, "body", world.w.num_bodies())
+        cdef cnp.ndarray M = _matrix(T_body_frame, "T_body_frame")
+        regrasp_ik_setup(self.core, world.w[0], c_body, <double*>M.data)
+        self.nq = self.core.nq()
+        lo = _joints(lower, self.nq, "lower")
+        hi = _joints(upper, self.nq, "upper")
+        cont = np.asarray(continuous, dtype=bool).ravel()
+        if cont.shape[0] != self.nq:
+            raise InvalidArgumentError("continuous", f"must have {self.nq} entries", value=cont.shape[0])
+        if np.any(lo > hi):
+            raise InvalidArgumentError("lower", "must not exceed upper")
+        self.core.lower = [float(v) for v in lo]
+        self.core.upper = [float(v) for v in hi]
+        self.core.continuous = [1 if v else 0 for v in cont]
+
+    property nq:
+        def __get__(self):
+            return self.nq
+
+    cdef IkParams _params(self, tol_m, tol_rad, damping, max_step, max_iterations):
+        cdef IkParams p
+        p.tol_m = _real(tol_m, "tol_m", 0.0)
+        p.tol_rad = _real(tol_rad, "tol_rad", 0.0)
+        p.damping = _real(damping, "damping", 0.0, None, False)
+        p.max_step = _real(max_step, "max_step", 0.0)
+        p.max_iterations = _integer(max_iterations, "max_iterations", 1, INT32_MAX)
+        return p
+
+    def frame(self, q):
+        """The frame's world pose (4x4) at `q`."""
+        cdef cnp.ndarray a = _joints(q, self.nq, "q")
+        cdef cnp.ndarray out = np.empty((4, 4), dtype=np.float64)
+        regrasp_ik_frame(self.core, <double*>a.data, <double*>out.data)
+        return out
+
+    def frames(self, qs):
+        """The frame's world poses (N, 4, 4) at the configurations `qs` (N, nq)."""
+        cdef cnp.ndarray Q = np.ascontiguousarray(real_array(qs, "qs"), dtype=np.float64)
+        if Q.ndim != 2 or Q.shape[1] != self.nq or not np.all(np.isfinite(Q)):
+            raise InvalidArgumentError("qs", f"must be a finite (N, {self.nq}) array", value=np.shape(Q))
+        cdef cnp.ndarray out = np.empty((Q.shape[0], 4, 4), dtype=np.float64)
+        cdef double* qb = <double*>Q.data
+        cdef double* ob = <double*>out.data
+        cdef Py_ssize_t i, n = Q.shape[0]
+        for i in range(n):
+            regrasp_ik_frame(self.core, qb + i * self.nq, ob + 16 * i)
+        return out
+
+    def solve(self, target, q0, tol_m, tol_rad, damping, max_step, max_iterations):
+        """The joint vector damped least squares reaches from `q0`, or None."""
+        cdef cnp.ndarray M = _target(target, "target")
+        cdef cnp.ndarray q = _joints(q0, self.nq, "q0").copy()
+        cdef IkParams p = self._params(tol_m, tol_rad, damping, max_step, max_iterations)
+        cdef Tf T = regrasp_ik_tf(<double*>M.data)
+        cdef cbool ok
+        with nogil:
+            ok = self.core.solve(T, <double*>q.data, p)
+        return q if ok else None
+
+    def follow(self, target, q_from, q_ref, iterations, damping, pull, null_rounds, tol_m, tol_rad,
+               max_newton_step, null_step):
+        """`regrasp.straight`'s follower: the joint vector near `q_from` holding `target`,
+        pulled toward `q_ref` in the null space, or None."""
+        cdef cnp.ndarray M = _target(target, "target")
+        cdef cnp.ndarray a = _joints(q_from, self.nq, "q_from")
+        cdef cnp.ndarray r = _joints(q_ref, self.nq, "q_ref")
+        cdef cnp.ndarray q = np.empty(self.nq, dtype=np.float64)
+        cdef Tf T = regrasp_ik_tf(<double*>M.data)
+        cdef FollowParams f = _follow_params(iterations, damping, pull, null_rounds, tol_m, tol_rad,
+                                             max_newton_step, null_step)
+        cdef cbool ok
+        with nogil:
+            ok = self.core.follow(T, <double*>a.data, <double*>r.data, <double*>q.data, f)
+        return q if ok else None
+
+    def follow_line(self, q0, q1, T0_object, dp, dyaw, object_frame, steps, max_bisect, max_joint_step, iterations,
+                    damping, pull, null_rounds, tol_m, tol_rad, max_newton_step, null_step):
+        """`regrasp.straight._follow` in one call: the waypoints (N, nq) from `q0` to `q1` that
+        carry the object from `T0_object` by `dp` (m, world) turning by `dyaw` (rad, about
+        world z) uniformly, the frame at `object_frame` in the object's frame; None where
+        the follower or the joint-step rule fails."""
+        cdef cnp.ndarray a = _joints(q0, self.nq, "q0")
+        cdef cnp.ndarray b = _joints(q1, self.nq, "q1")
+        cdef cnp.ndarray M0 = _target(T0_object, "T0_object")
+        cdef cnp.ndarray F = _target(object_frame, "object_frame")
+        cdef cnp.ndarray d = np.ascontiguousarray(real_array(dp, "dp"), dtype=np.float64).ravel()
+        if d.shape[0] != 3 or not np.all(np.isfinite(d)):
+            raise InvalidArgumentError("dp", "must be a finite 3-vector (m)", value=np.shape(d))
+        cdef double c_yaw = _real(dyaw, "dyaw")
+        cdef int c_steps = _integer(steps, "steps", 1, INT32_MAX)
+        cdef int c_bisect = _integer(max_bisect, "max_bisect", 0, 30)
+        cdef double c_mj = _real(max_joint_step, "max_joint_step", 0.0)
+        cdef FollowParams f = _follow_params(iterations, damping, pull, null_rounds, tol_m, tol_rad,
+                                             max_newton_step, null_step)
+        cdef Tf T0 = regrasp_ik_tf(<double*>M0.data)
+        cdef Tf Tg = regrasp_ik_tf(<double*>F.data)
+        cdef Vec3 v = regrasp_ik_vec(<double*>d.data)
+        cdef vector[double] out
+        cdef cbool ok
+        with nogil:
+            ok = self.core.follow_line(<double*>a.data, <double*>b.data, T0, v, c_yaw, Tg, c_steps, c_bisect, c_mj,
+                                       f, out)
+        if not ok:
+            return None
+        return np.asarray(<double[:out.size()]>out.data()).copy().reshape(-1, self.nq)
+
+    def cartesian(self, q0, goal, step_m, step_rad, max_joint_step, tol_m, tol_rad, damping, max_step,
+                  max_iterations):
+        """(status, waypoints (N, nq) from `q0`, where, step, steps) of the straight line from
+        the frame's pose at `q0` to `goal`: status "ok", "no_ik" (`where` = the fraction of
+        the way) or "jump" (`where` = the joint jump), at step `step` of `steps`."""
+        cdef cnp.ndarray M = _matrix(goal, "goal")
+        cdef cnp.ndarray a = _joints(q0, self.nq, "q0")
+        cdef IkParams p = self._params(tol_m, tol_rad, damping, max_step, max_iterations)
+        cdef double c_sm = _real(step_m, "step_m", 0.0)
+        cdef double c_sr = _real(step_rad, "step_rad", 0.0)
+        cdef double c_mj = _real(max_joint_step, "max_joint_step", 0.0)
+        cdef Tf T = regrasp_ik_tf(<double*>M.data)
+        cdef vector[double] out
+        cdef double where = 0.0
+        cdef int step = 0, steps = 0, status
+        with nogil:
+            status = self.core.cartesian(<double*>a.data, T, c_sm, c_sr, c_mj, p, out, where, step, steps)
+        n = out.size() // self.nq
+        path = np.asarray(<double[:out.size()]>out.data()).copy().reshape(n, self.nq) if out.size() else \
+            np.zeros((0, self.nq))
+        return CARTESIAN_STATUS[status], path, where, step, steps
+
+
+cdef extern from "_core/slab.hpp" namespace "regrasp" nogil:
+    void slab_extents_core "regrasp::slab_extents"(const double* V, int nv, const double* G, int ng,
+                                                   double half_length, double half_height, double* lo, double* hi)
+
+
+def slab_extents(vertices, grasps, half_length_m, half_height_m):
+    """(lo, hi), each (K,): per grasp (K, 4, 4), the extreme projections on its closing axis
+    (y) of the `vertices` (N, 3) inside the pads' slab (|x| <= half_length_m, |z| <=
+    half_height_m about the grasp origin); +inf / -inf where none is inside."""
+    cdef cnp.ndarray V = np.ascontiguousarray(real_array(vertices, "vertices"))
+    cdef cnp.ndarray G = np.ascontiguousarray(real_array(grasps, "grasps"))
+    if V.ndim != 2 or V.shape[1] != 3:
+        raise InvalidArgumentError("vertices", "must be (N, 3)", value=np.shape(V))
+    if G.ndim != 3 or G.shape[1] != 4 or G.shape[2] != 4:
+        raise InvalidArgumentError("grasps", "must be (K, 4, 4)", value=np.shape(G))
+    if not (np.all(np.isfinite(V)) and np.all(np.isfinite(G))):
+        raise InvalidArgumentError("vertices", "vertices and grasps must be finite")
+    cdef double L = _real(half_length_m, "half_length_m", 0.0, None, False)
+    cdef double H = _real(half_height_m, "half_height_m", 0.0, None, False)
+    cdef int nv = <int>V.shape[0], ng = <int>G.shape[0]
+    cdef cnp.ndarray lo = np.empty(ng, dtype=np.float64)
+    cdef cnp.ndarray hi = np.empty(ng, dtype=np.float64)
+    with nogil:
+        slab_extents_core(<double*>V.data, nv, <double*>G.data, ng, L, H, <double*>lo.data, <double*>hi.data)
+    return lo, hi

@@ -55,9 +55,11 @@ def step_direct(run: Run, t0: float, level: Level) -> Plan | None:
         level.cursor += 1
         grasp = inter.grasps[item.grasp_id]
         run.motion_queries += 1
-        transit = run.motion.plan(run.scene.q_init, item.q_pregrasp, object_pose=inter.placements[inter.start_placement],
-                                  situation=ActionKind.TRANSIT.mode.situation, time_limit_s=run.query_limit(),
-                                  seed=int(run.rng.integers(2**31)))
+        with run.clock("motion"):
+            transit = run.motion.plan(run.scene.q_init, item.q_pregrasp,
+                                      object_pose=inter.placements[inter.start_placement],
+                                      situation=ActionKind.TRANSIT.mode.situation, time_limit_s=run.query_limit(),
+                                      seed=int(run.rng.integers(2**31)))
         if not transit.solved:
             level.last_failure = f"transit to grasp {item.grasp_id}"
             continue
@@ -66,8 +68,9 @@ def step_direct(run: Run, t0: float, level: Level) -> Plan | None:
         carried = ActionKind.TRANSFER.mode
         c = ManifoldConstraint.at(carried.constraint_kind, run.scene.robot, run.data, lift[-1], grasp)
         run.motion_queries += 1
-        carry = run.motion.plan(lift[-1], drop[-1], constraint=c, held_object=obj, situation=carried.situation,
-                                time_limit_s=run.query_limit(), seed=int(run.rng.integers(2**31)))
+        with run.clock("motion"):
+            carry = run.motion.plan(lift[-1], drop[-1], constraint=c, held_object=obj, situation=carried.situation,
+                                    time_limit_s=run.query_limit(), seed=int(run.rng.integers(2**31)))
         if not carry.solved:
             level.last_failure = f"carry with grasp {item.grasp_id}"
             continue
