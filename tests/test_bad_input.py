@@ -55,13 +55,13 @@ def test_a_huge_time_limit_is_a_long_limit_not_a_timeout(limit: float) -> None:
     """1e10 s once overflowed the core's nanosecond deadline and answered `timeout` in 1 ms."""
     planner = MotionPlanner(Scene.from_query(load_query(shared_path("queries", "peer", "unconstrained.json"))))
     query = load_query(shared_path("queries", "peer", "unconstrained.json"))
-    world = planner._fresh_checker().world
+    world = planner.fresh_checker().world
     robot = planner.scene.robot
     prm = _lazyprm.LazyPRM(world, robot.lower, robot.upper, PlannerSettings())
     q0, q1 = planner.scene.joint_vector(query.start), planner.scene.joint_vector(query.goal)
     core = prm.plan(q0, q1, limit, 0)
     assert core.status is PathStatus.SOLVED
-    assert check_path(planner.scene, core.path, checker=planner._fresh_checker()) == []
+    assert check_path(planner.scene, core.path, checker=planner.fresh_checker()) == []
     result = planner.plan(query.start, query.goal, time_limit_s=limit, seed=0)
     assert result.solved
 
@@ -88,11 +88,11 @@ def test_the_core_refuses_settings_the_python_side_would() -> None:
     for field, value in (("max_step", 1e-12), ("batch", 2**31), ("k_neighbors", 2**63)):
         values = SimpleNamespace(**asdict(PlannerSettings()) | {field: value})
         with pytest.raises(InvalidArgumentError, match=field) as info:
-            _lazyprm.LazyPRM(planner._fresh_checker().world, robot.lower, robot.upper, values)
+            _lazyprm.LazyPRM(planner.fresh_checker().world, robot.lower, robot.upper, values)
         assert info.value.name == field
     incomplete = SimpleNamespace(**{k: v for k, v in asdict(PlannerSettings()).items() if k != "batch"})
     with pytest.raises(InvalidArgumentError, match="batch"):
-        _lazyprm.LazyPRM(planner._fresh_checker().world, robot.lower, robot.upper, incomplete)
+        _lazyprm.LazyPRM(planner.fresh_checker().world, robot.lower, robot.upper, incomplete)
 
 
 @pytest.fixture(scope="module")

@@ -114,4 +114,4 @@ def test_the_compiled_planner_rejects_a_bad_local_fraction() -> None:
 
     values = SimpleNamespace(**asdict(PlannerSettings()) | {"local_fraction": -0.1})
     with pytest.raises(ValueError, match="local_fraction"):
-        _lazyprm.LazyPRM(planner._fresh_checker().world, robot.lower, robot.upper, values)
+        _lazyprm.LazyPRM(planner.fresh_checker().world, robot.lower, robot.upper, values)

@@ -111,7 +111,7 @@ def test_endpoints_outside_limits_in_collision_or_off_the_manifold_are_reported(
     folded[2] = 1.5  # shoulder lift down onto the table
     folded[4] = 0.0
     folded[1] = 0.0
-    assert not free._fresh_checker().is_valid(folded), "the folded arm should be in collision with the table"
+    assert not free.fresh_checker().is_valid(folded), "the folded arm should be in collision with the table"
     r = free.plan(free_query.start, folded, seed=0)
     assert r.status is PathStatus.INVALID_GOAL and "collision" in r.reason
 
@@ -178,7 +178,7 @@ def test_a_python_user_constraint_is_held_along_the_path() -> None:
 
 def test_the_compiled_planner_checks_its_arguments() -> None:
     planner, query = _planner_for("unconstrained")
-    world = planner._fresh_checker().world
+    world = planner.fresh_checker().world
     robot = planner.scene.robot
     with pytest.raises(ValueError, match="lower: expected 8"):
         _lazyprm.LazyPRM(world, robot.lower[:3], robot.upper, PlannerSettings())
@@ -211,7 +211,7 @@ def test_the_core_plans_with_exactly_the_settings_it_is_given() -> None:
     and receives every field, as given, in one struct (read back here)."""
     planner, _ = _planner_for("unconstrained")
     robot = planner.scene.robot
-    world = planner._fresh_checker().world
+    world = planner.fresh_checker().world
     for settings in (PlannerSettings(), PlannerSettings(shortcut_rounds=3, unknown_edge_factor=1.5, local_fraction=0.0)):
         prm = _lazyprm.LazyPRM(world, robot.lower, robot.upper, settings)
         assert prm.settings == pytest.approx(asdict(settings)) and set(prm.settings) == set(asdict(settings))
@@ -228,7 +228,7 @@ def test_the_core_answers_a_typed_status_for_each_way_a_query_ends() -> None:
     every answer carries its stats; no answer is a bare string."""
     planner, query = _planner_for("unconstrained")
     robot = planner.scene.robot
-    checker = planner._fresh_checker()
+    checker = planner.fresh_checker()
     prm = _lazyprm.LazyPRM(checker.world, robot.lower, robot.upper, PlannerSettings())
     q0, q1 = planner.scene.joint_vector(query.start), planner.scene.joint_vector(query.goal)
     rng = np.random.default_rng(0)

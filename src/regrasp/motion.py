@@ -191,8 +191,9 @@ class MotionPlanner:
         self._manifolds: OrderedDict[tuple, _Roadmap] = OrderedDict()
         self._template: CollisionChecker | None = None
 
-    def _fresh_checker(self) -> CollisionChecker:
-        """A checker for a new manifold, cloned from one built per planner (meshes built once)."""
+    def fresh_checker(self) -> CollisionChecker:
+        """A checker of this planner's scene, cloned from one built per planner (meshes built once);
+        public because the planning loop checks goals and lifts against the same world."""
         if self._template is None:
             self._template = built_checker(self.scene.robot, self.scene.table, self.scene.obstacles,
                                            resolution_m=self.settings.resolution_m)
@@ -215,7 +216,7 @@ class MotionPlanner:
             self._manifolds.move_to_end(key)
             return found, True
         robot = self.scene.robot
-        checker = self._fresh_checker()
+        checker = self.fresh_checker()
         obj = held if held is not None else self.scene.object
         if obj is not None:
             checker.set_object(obj.parts, obj.name)

@@ -11,7 +11,7 @@ __all__ = ["goal_obstructions"]
 
 def goal_obstructions(scene: Scene, motion: MotionPlanner) -> set[str]:
     """Obstacles the object would intersect at its goal (exact geometry; the table is allowed)."""
-    checker = motion._fresh_checker()
+    checker = motion.fresh_checker()
     obj = scene.object
     checker.set_object(obj.parts, obj.name)
     checker.place_object(obj.goal)

@@ -24,7 +24,7 @@ def straight_lift(scene: Scene, data: pin.Data, motion: MotionPlanner, q_grasp: 
         path = cartesian_path(scene.robot, data, q_grasp, translation(dz=height_m))
     except KinematicsError:
         return None
-    checker = motion._fresh_checker()
+    checker = motion.fresh_checker()
     checker.set_object(scene.object.parts, scene.object.name)
     checker.attach_object(grasp)
     checker.set_gripper_opening(min(object_width_along(scene.object.parts, grasp),
