@@ -82,8 +82,8 @@ def run_one(name: str, seed: int, method: str, *, time_limit_s: float, hold_s: f
             goal = spec.object.goal
             out.update(goal_error_m=round(float(np.linalg.norm(final[:3, 3] - goal[:3, 3])), 4),
                        dropped=robot.dropped(), max_tilt_in_hand_rad=round(robot.in_hand_tilt_rad(), 5),
-                       actions=[s.action for s in plan.segments],
-                       check_ok=check_plan(spec, plan).ok)
+                       actions=[s.action for s in plan.segments])
+            out.update(_checked(spec, plan, check_plan))
     else:
         settings = RegraspSettings(analysis=AnalysisSettings(com="oracle" if method == "regrasp-oracle" else "geometric"))
         report = run(spec, robot, settings=settings, seed=seed, time_limit_s=time_limit_s)
@@ -94,7 +94,7 @@ def run_one(name: str, seed: int, method: str, *, time_limit_s: float, hold_s: f
                    max_tilt_in_hand_rad=report.max_tilt_in_hand_rad,
                    actions=[s.action for s in report.executed.segments])
         if report.executed.segments and report.executed.status.value == "solved":
-            out["check_ok"] = check_plan(spec, report.executed).ok
+            out.update(_checked(spec, report.executed, check_plan))
     if robot.hold_test is not None:
         h = robot.hold_test
         out["hold"] = {k: (round(float(v), 7) if not isinstance(v, bool) else v) for k, v in h.items()}
@@ -104,6 +104,13 @@ def run_one(name: str, seed: int, method: str, *, time_limit_s: float, hold_s: f
         out["below_noise_floor"] = dr <= FLOOR_MARGIN * float(h["noise_floor_rad"])
     out["wall_s"] = round(time.perf_counter() - t0, 1)
     return out
+
+
+def _checked(spec, plan, check_plan) -> dict:
+    """The commanded plan's check: verdict, codes and the first violations (so a failure can be read)."""
+    report = check_plan(spec, plan)
+    return {"check_ok": report.ok, "check_codes": sorted(report.codes),
+            "check_violations": [str(v) for v in report.violations[:5]]}
 
 
 def _floor_note(r: dict) -> str:

@@ -44,6 +44,7 @@ __all__ = [
     "holding_torques",
     "is_high_quality",
     "pad_contact_points",
+    "pads_seat",
     "rank_grasps",
 ]
 
@@ -115,6 +116,69 @@ def pad_contact_points(grasp_poses: np.ndarray, surface_object: np.ndarray, grip
         xz = 0.5 * (centroids[0] + centroids[1])  # NaN when either pad has no point
         local_point = np.column_stack([xz[:, 0], np.zeros(len(xz)), xz[:, 1]])
         out[k0:k0 + chunk] = np.einsum("kij,kj->ki", P[:, :3, :3], local_point) + P[:, :3, 3]
+    return out
+
+
+PAD_COMPLIANCE_M = 0.002
+"""How far a squeezed pad conforms to the surface (m): points within this of the first one
+a rigid flat pad meets touch it too (rubber pads, and the completed cloud's few-mm grain)."""
+
+
+def pads_seat(grasp_poses: np.ndarray, surface_object: np.ndarray, normals_object: np.ndarray, friction: float,
+              gripper: GripperGeometry | None = None, *, compliance_m: float = PAD_COMPLIANCE_M,
+              chunk: int = 16) -> np.ndarray:
+    """Whether each grasp's flat pads squeeze the object without turning it, (K,) bool.
+
+    A contact pair in both friction cones is antipodal for point fingers. The Fetch's
+    pads are flat: a pad meeting a face at an angle touches it only along the pad's
+    leading edge, and the two pads' edges sit on opposite sides, so the squeeze is a
+    couple that turns the object until the faces are flush (a hammer head gripped at
+    24° to its face turns 0.24 rad as the fingers close). Per pad, the contact is where
+    a rigid pad closing from the open jaw first meets the surface (the points within its
+    footprint and the opening, within `compliance_m` of the first), with the mean
+    surface normal there. The grasp holds still when the line between the two contacts
+    lies in both friction cones (two forces in equilibrium). A grasp whose pads touch
+    nothing is not judged here (True): `contact_torques` gives it no holding.
+    """
+    geom = gripper or GripperGeometry()
+    poses = np.asarray(grasp_poses, dtype=float).reshape(-1, 4, 4)
+    pts = _finite_array("surface_object", surface_object, (None, 3))
+    nrm = _finite_array("normals_object", normals_object, (len(pts), 3))
+    if not (math.isfinite(friction) and friction > 0):
+        raise InvalidArgumentError("friction", "must be a positive coefficient", value=friction)
+    cos_cone = math.cos(math.atan(friction))
+    out = np.ones(len(poses), dtype=bool)
+    x_lo, x_hi = geom.finger_tip_x_m - geom.finger_length_m, geom.finger_tip_x_m
+    half_z, half_open = 0.5 * geom.finger_height_m, 0.5 * geom.max_opening_m
+    reach = math.sqrt(max(abs(x_lo), abs(x_hi)) ** 2 + half_z ** 2 + half_open ** 2)  # farthest a footprint point lies
+    # chunks of nearby grasps see only the points near them
+    cells = np.floor(poses[:, :3, 3] / reach).astype(np.int64) if len(poses) else np.zeros((0, 3), dtype=np.int64)
+    order = np.lexsort(cells.T[::-1]) if len(poses) else np.zeros(0, dtype=np.int64)
+    for k0 in range(0, len(poses), chunk):
+        rows = order[k0:k0 + chunk]
+        P = poses[rows]
+        lo, hi = P[:, :3, 3].min(axis=0) - reach, P[:, :3, 3].max(axis=0) + reach
+        near = np.all((pts >= lo) & (pts <= hi), axis=1)
+        if not near.any():
+            continue
+        local = np.matmul(pts[near][None, :, :] - P[:, None, :3, 3], P[:, :3, :3])   # (k, n, 3) grasp frame
+        inside = ((local[..., 0] >= x_lo) & (local[..., 0] <= x_hi) & (np.abs(local[..., 2]) <= half_z)
+                  & (np.abs(local[..., 1]) <= half_open))
+        contact, normal = [], []
+        for sign in (1.0, -1.0):
+            y = np.where(inside, sign * local[..., 1], -np.inf)
+            touch = (inside & (y >= y.max(axis=1, keepdims=True) - compliance_m)).astype(float)
+            n = touch.sum(axis=1)[:, None]
+            mean_n = np.einsum("kji,kj->ki", P[:, :3, :3], touch @ nrm[near])  # grasp frame
+            with np.errstate(invalid="ignore", divide="ignore"):
+                contact.append(np.matmul(touch[:, None, :], local)[:, 0, :] / n)
+                normal.append(mean_n / np.linalg.norm(mean_n, axis=1, keepdims=True))
+        line = contact[0] - contact[1]                      # from the −y pad's contact to the +y pad's
+        with np.errstate(invalid="ignore", divide="ignore"):
+            u = line / np.linalg.norm(line, axis=1, keepdims=True)
+            held = (np.einsum("kj,kj->k", u, normal[0]) >= cos_cone) & (-np.einsum("kj,kj->k", u, normal[1]) >= cos_cone)
+        judged = np.isfinite(u).all(axis=1) & np.isfinite(normal[0]).all(axis=1) & np.isfinite(normal[1]).all(axis=1)
+        out[rows] = np.where(judged, held, True)
     return out
 
 
@@ -256,6 +320,8 @@ class AntipodalSettings:
       the cloud as it is (for a complete, fused cloud; normals estimated if missing).
     complete_obstacles: treat the other scene points as solid down to the table too,
       so that obstacle faces hidden behind the object still block the fingers.
+    flat_pads: keep only grasps whose flat pads squeeze the object without turning it
+      (`pads_seat`); False keeps every pair in the friction cones (point fingers).
     """
 
     friction: float = 0.6
@@ -274,6 +340,7 @@ class AntipodalSettings:
     max_grasps: int = 1000
     complete_with_table: bool = True
     complete_obstacles: bool = True
+    flat_pads: bool = True
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.friction) and self.friction > 0):
@@ -364,8 +431,13 @@ class AntipodalGraspPredictor:
                                                min_height_m=st.table_band_m, fill_holes=False)
             obstacles = np.concatenate([obstacles, obstacle_shape.surface()[0]])
         cand = cand.take(self._clear_of_points(cand, obstacles, None, obstacle_shape))
-        log.debug("grasp candidates: %d, clear of table %d, of the object %d, of the scene %d",
-                  n_all, n_table, n_object, len(cand.width))
+        n_scene = len(cand.width)
+        if st.flat_pads and n_scene:
+            poses = np.zeros((n_scene, 4, 4))
+            poses[:, :3, :3], poses[:, :3, 3], poses[:, 3, 3] = cand.rot, cand.origin, 1.0
+            cand = cand.take(pads_seat(poses, surf_p, surf_n, st.friction, self.gripper))
+        log.debug("grasp candidates: %d, clear of table %d, of the object %d, of the scene %d, seated by the pads %d",
+                  n_all, n_table, n_object, n_scene, len(cand.width))
 
         centring = 1.0 - np.clip(np.linalg.norm(cand.centre - centroid, axis=1) / radius, 0.0, 1.0)
         max_depth = max(st.depth_offsets_m)
