@@ -1,7 +1,7 @@
 """Table I by the paper's protocol, executed on the whole Fetch in MuJoCo.
 
     PYTHONPATH=src python benchmarks/bench_table1.py [--seeds 0,1,2] [--scenes all|NAME,...]
-        [--methods baseline,regrasp,regrasp-oracle] [--time-limit 60] [--hold 5]
+        [--methods baseline,regrasp,regrasp-oracle] [--time-limit 60] [--hold 5] [--workers 1]
         [--out benchmarks/results/table1]
     PYTHONPATH=src python benchmarks/bench_table1.py --summarize [--out ...]
 
@@ -22,7 +22,9 @@ Protocol, per seed s:
   off gives the simulator's noise floor for that grasp.
 
 Each (seed, scene, method) writes one JSON file to `--out` (an existing file is kept, so
-an interrupted command resumes). `--summarize` reads them all and writes `summary.md`
+an interrupted command resumes); `--workers N` runs N of them at once, each in its own
+process (a run's result does not depend on the others; its planning budget is wall time,
+so a loaded machine cuts more runs short). `--summarize` reads them all and writes `summary.md`
 and `table1_chart.png` there.
 """
 
@@ -72,7 +74,8 @@ def run_one(name: str, seed: int, method: str, *, time_limit_s: float, hold_s: f
     t0 = time.perf_counter()
     if method == "baseline":
         plan = plan_unimodal(spec, seed=seed, time_limit_s=time_limit_s)
-        out.update(planned=plan.status.value, reason=plan.reason, planning_s=round(time.perf_counter() - t0, 2))
+        out.update(planned=plan.status.value, reason=plan.reason, planning_s=round(time.perf_counter() - t0, 2),
+                   cut_short=plan.status.value == "timeout")
         if plan.status.value == "solved":
             out["baseline_rank"] = plan.stats.get("baseline_rank")
             out["grasp_quality"] = plan.stats.get("grasp_quality")
@@ -92,9 +95,12 @@ def run_one(name: str, seed: int, method: str, *, time_limit_s: float, hold_s: f
                    replans=report.replans, goal_error_m=(report.goal_error or {}).get("xyz_m"),
                    goal_yaw_rad=(report.goal_error or {}).get("yaw_rad"), dropped=report.dropped,
                    max_tilt_in_hand_rad=report.max_tilt_in_hand_rad,
-                   actions=[s.action for s in report.executed.segments])
+                   actions=[s.action for s in report.executed.segments],
+                   cut_short=any(p.status.value == "timeout" for p in report.plans)
+                   or "time limit" in (report.reason or ""),
+                   observed_jumps=report.stats.get("observed_jumps", []))
         if report.executed.segments and report.executed.status.value == "solved":
-            out.update(_checked(spec, report.executed, check_plan))
+            out.update(_checked(spec, report.executed, check_plan, set(out["observed_jumps"])))
     if robot.hold_test is not None:
         h = robot.hold_test
         out["hold"] = {k: (round(float(v), 7) if not isinstance(v, bool) else v) for k, v in h.items()}
@@ -106,11 +112,25 @@ def run_one(name: str, seed: int, method: str, *, time_limit_s: float, hold_s: f
     return out
 
 
-def _checked(spec, plan, check_plan) -> dict:
-    """The commanded plan's check: verdict, codes and the first violations (so a failure can be read)."""
+def _run_and_write(job: tuple) -> dict:
+    """One (seed, scene, method) run, written to its JSON file (a failed run is a result too)."""
+    seed, name, method, time_limit_s, hold_s, out_dir = job
+    try:
+        row = run_one(name, seed, method, time_limit_s=time_limit_s, hold_s=hold_s)
+    except Exception as exc:  # noqa: BLE001
+        row = {"scene": name, "seed": seed, "method": method, "error": f"{type(exc).__name__}: {exc}"}
+    (Path(out_dir) / f"s{seed}-{name}-{method}.json").write_text(json.dumps(row, indent=1) + "\n")
+    return row
+
+
+def _checked(spec, plan, check_plan, jumps: set[int] = frozenset()) -> dict:
+    """The commanded plan's check: verdict, codes and the first violations (so a failure can be
+    read); `check_ok_but_observed` when every violation lies on a segment whose object pose a
+    look moved off the plan (an observed slip that led to a re-plan, which the issue allows)."""
     report = check_plan(spec, plan)
     return {"check_ok": report.ok, "check_codes": sorted(report.codes),
-            "check_violations": [str(v) for v in report.violations[:5]]}
+            "check_violations": [str(v) for v in report.violations[:5]],
+            "check_ok_but_observed": (not report.ok) and all(v.segment_index in jumps for v in report.violations)}
 
 
 def _floor_note(r: dict) -> str:
@@ -156,8 +176,14 @@ def summarize(out_dir: Path) -> str:
                          and not r.get("dropped")))
         dropped = sum(1 for r in rs if r.get("dropped"))
         errors = sum(1 for r in rs if "error" in r)
-        lines.append(f"- {m}: {len(rs)} runs, {lifted} lifted, {placed} placed at the goal (≤ 1 cm), {dropped} dropped"
-                     + (f", {errors} errors" if errors else ""))
+        cut = sum(1 for r in rs if r.get("cut_short"))
+        failed = [r for r in rs if r.get("check_ok") is False]
+        observed = sum(1 for r in failed if r.get("check_ok_but_observed"))
+        codes = sorted({c for r in failed if not r.get("check_ok_but_observed") for c in r.get("check_codes", [])})
+        lines.append(f"- {m}: {len(rs)} runs, {lifted} lifted, {placed} placed at the goal (≤ 1 cm), {dropped} dropped, "
+                     f"{cut} cut short by the planning budget; {len(failed)} executed plans fail `check`"
+                     + (f" ({observed} only where a look saw a slip and re-planned)" if observed else "")
+                     + (f", codes {', '.join(codes)}" if codes else "") + (f", {errors} errors" if errors else ""))
     floors = [float(r["hold"]["noise_floor_rad"]) for r in rows if "hold" in r]
     still = [f for f in floors if f < MOVING_FLOOR_RAD]
     if floors:
@@ -202,6 +228,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--methods", default=",".join(METHODS))
     p.add_argument("--time-limit", type=float, default=60.0)
     p.add_argument("--hold", type=float, default=5.0)
+    p.add_argument("--workers", type=int, default=1)
     p.add_argument("--out", default=str(OUT))
     p.add_argument("--summarize", action="store_true")
     args = p.parse_args(argv)
@@ -213,18 +240,18 @@ def main(argv: list[str] | None = None) -> int:
     scenes = [s[0] for s in make_scenes.SCENES] if args.scenes == "all" else args.scenes.split(",")
     methods = args.methods.split(",")
     (out_dir / "machine.json").write_text(json.dumps(machine(), indent=1) + "\n")
-    for seed in (int(s) for s in args.seeds.split(",")):
-        for name in scenes:
-            for method in methods:
-                path = out_dir / f"s{seed}-{name}-{method}.json"
-                if path.exists():
-                    continue
-                try:
-                    row = run_one(name, seed, method, time_limit_s=args.time_limit, hold_s=args.hold)
-                except Exception as exc:  # noqa: BLE001 - a failed run is a result too
-                    row = {"scene": name, "seed": seed, "method": method, "error": f"{type(exc).__name__}: {exc}"}
-                path.write_text(json.dumps(row, indent=1) + "\n")
+    todo = [(seed, name, method) for seed in (int(s) for s in args.seeds.split(",")) for name in scenes
+            for method in methods if not (out_dir / f"s{seed}-{name}-{method}.json").exists()]
+    jobs = [(seed, name, method, args.time_limit, args.hold, str(out_dir)) for seed, name, method in todo]
+    if args.workers > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=args.workers) as pool:
+            for row in pool.map(_run_and_write, jobs):
                 print(json.dumps(row), flush=True)
+    else:
+        for job in jobs:
+            print(json.dumps(_run_and_write(job)), flush=True)
     print(summarize(out_dir))
     return 0
 

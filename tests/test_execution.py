@@ -140,3 +140,42 @@ def test_the_simulated_camera_follows_the_object():
     assert isinstance(view, ObjectObservation)
     centre = np.asarray(view.points).mean(axis=0)
     assert np.linalg.norm(centre[:2] - spec.object.start[:2, 3]) < 0.05
+
+
+class _TurnsInTheFingers(RigidSimulation):
+    """A rigid robot whose fingers turn the object `turn_rad` about the vertical through the
+    grasp as they close for the first lift (as flat pads do on a face they meet at an angle)."""
+
+    def __init__(self, spec, turn_rad: float, **kw) -> None:
+        super().__init__(spec, **kw)
+        self._turn = turn_rad
+
+    def execute(self, segment):
+        from regrasp.kinematics import grasp_pose
+
+        if segment.action == "lift" and self._turn:
+            at = grasp_pose(self.scene.robot, self._data, segment.path[0])[:3, 3]
+            c, s = math.cos(self._turn), math.sin(self._turn)
+            turn = np.eye(4)
+            turn[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+            turn[:2, 3] = at[:2] - turn[:2, :2] @ at[:2]
+            self._pose = turn @ self._pose
+            self._turn = 0.0
+        super().execute(segment)
+
+
+def test_an_object_turned_by_the_closing_fingers_is_seen_in_the_hand_set_down_and_replanned():
+    spec = load_scene(shared_path("scenes", "direct-cereal.json"))
+    robot = _Recorder(_TurnsInTheFingers(spec, math.radians(8.0), seed=0))
+    report = run(spec, robot, settings=ORACLE, seed=0, time_limit_s=400.0)
+    assert report.status == RunStatus.PLACED, report.reason
+    actions = [s.action for s in report.executed.segments]
+    first_lift = actions.index("lift")
+    assert actions[first_lift + 1:first_lift + 3] == ["place", "release"]  # set down where it was lifted
+    assert report.replans >= 1 and report.observations >= 3
+    final = robot.true_object_pose()
+    assert np.linalg.norm(final[:2, 3] - spec.object.goal[:2, 3]) <= GOAL_TOLERANCE_M
+    jumps = report.stats["observed_jumps"]
+    assert jumps == [first_lift + 2]  # the release after the put-down carries the pose the camera saw
+    problems = check_plan(spec, report.executed).violations
+    assert all(v.segment_index in jumps for v in problems), [str(v) for v in problems]

@@ -177,3 +177,53 @@ def test_bad_arguments_are_refused_where_they_enter(can):
     with pytest.raises(InvalidArgumentError, match="segment.path"):  # a robot cannot jump to where a path starts
         robot.execute(Segment(mode="regrasp", action="transit", holding=False, path=far[None, :],
                               object_pose=can.object.start))
+
+
+# ---- the flat pads turn an object they do not meet flush (hammer-far's miss)
+
+HAMMER_24 = pose_from_xyz_rpy([0.1546, -0.0105, 0.0358], [np.pi / 2, 1.5523, 0.4183])
+"""The lift grasp hammer-far's plan took before the pads were judged: top-down across the
+head, its closing axis 24° from the head's face normal."""
+HAMMER_FLUSH = pose_from_xyz_rpy([0.12, 0.0, 0.03], [0.0, np.pi / 2, 0.0])
+"""Top-down across the handle next to the head: both pads flush on the handle's sides."""
+
+
+def _hammer_surface(spec):
+    """The table-completed surface (points, normals; object frame) the planner grasps from."""
+    from regrasp.analysis import analyze
+    from regrasp.scene import Scene
+
+    a = analyze(Scene.from_spec(spec), np.random.default_rng(0))
+    start = spec.object.start
+    points, normals = a.object_model.completed.surface()
+    return (points - start[:3, 3]) @ start[:3, :3], normals @ start[:3, :3]
+
+
+def test_the_hammer_grasp_that_turned_in_the_fingers_is_judged_unseated():
+    from regrasp.grasps import pads_seat
+
+    spec = load_scene(shared_path("scenes", "rearrange-hammer-far.json"))
+    points, normals = _hammer_surface(spec)
+    seated = pads_seat(np.stack([HAMMER_24, HAMMER_FLUSH]), points, normals, spec.object.friction)
+    assert seated.tolist() == [False, True]
+
+
+@pytest.mark.slow
+def test_closing_the_fingers_at_24_degrees_turns_the_hammer_and_flush_does_not():
+    """The physics behind `pads_seat`: on the whole Fetch the squeeze turns the head it meets
+    at 24° (hammer-far missed its goal by 0.24 rad so), and leaves a flush grasp's hammer be.
+    The hammer lies where that plan's slide left it (its start is out of reach)."""
+    far = load_scene(shared_path("scenes", "rearrange-hammer-far.json"))
+    lifted_at = pose_from_xyz_rpy([0.7145, 0.2320, far.object.start[2, 3]], [0.0, 0.0, -np.pi / 2])
+    spec = replace(far, object=replace(far.object, start=lifted_at))
+    turns = []
+    for grasp in (HAMMER_24, HAMMER_FLUSH):
+        segments = _lift_segments(spec, grasp)
+        robot = PhysicsSimulation(_from(spec, segments[0].path))
+        robot.execute(segments[0])
+        before = robot.true_object_pose()
+        robot.execute(segments[1])  # the fingers close, then the lift
+        after = robot.true_object_pose()
+        turns.append(rotation_angle(before[:3, :3].T @ after[:3, :3]))
+        assert not robot.dropped()
+    assert turns[0] > 0.1 and turns[1] < 0.02, turns

@@ -36,24 +36,45 @@ MAX_RANKS = 200
 """Grasps considered, best score first, before the baseline gives up."""
 
 
+class _SameCloudsSameGrasps:
+    """The antipodal predictor, remembering its answer for the clouds it last saw: the
+    baseline plans once per grasp it tries, from the same look each time."""
+
+    def __init__(self, spec: SceneSpec, seed: int) -> None:
+        self.predictor = AntipodalGraspPredictor(settings=AntipodalSettings(friction=spec.object.friction),
+                                                 table_plane=table_plane_from_spec(spec.table), seed=seed)
+        self._key: tuple | None = None
+        self._grasps: Grasps | None = None
+
+    def __call__(self, scene_cloud: PointCloud, object_cloud: PointCloud) -> Grasps:
+        key = tuple(hash(np.ascontiguousarray(a).tobytes()) for a in (scene_cloud.points, object_cloud.points,
+                                                                      object_cloud.object_pose))
+        if key != self._key or self._grasps is None:
+            self._grasps, self._key = self.predictor(scene_cloud, object_cloud), key
+        return self._grasps
+
+
 class SingleGraspPredictor:
     """The default antipodal predictor's best-scored grasp, from score rank `from_rank` on,
-    that inverse kinematics reaches where the object lies; alone (`rank` says which)."""
+    that inverse kinematics reaches where the object lies; alone (`rank` says which).
 
-    def __init__(self, spec: SceneSpec, from_rank: int, *, seed: int, max_ranks: int = MAX_RANKS) -> None:
+    `base` shares one predictor (and its remembered grasps) between the ranks tried."""
+
+    def __init__(self, spec: SceneSpec, from_rank: int, *, seed: int, max_ranks: int = MAX_RANKS,
+                 base: _SameCloudsSameGrasps | None = None) -> None:
         from .robots import load_robot  # noqa: PLC0415
 
         if not isinstance(from_rank, int) or from_rank < 0:
             raise InvalidArgumentError("from_rank", "must be a non-negative integer", value=from_rank)
         self.from_rank, self.max_ranks, self.seed = from_rank, max_ranks, seed
-        self.base = AntipodalGraspPredictor(settings=AntipodalSettings(friction=spec.object.friction),
-                                            table_plane=table_plane_from_spec(spec.table), seed=seed)
-        self.gripper = getattr(self.base, "gripper", None)
+        self.base = base or _SameCloudsSameGrasps(spec, seed)
+        self.gripper = self.base.predictor.gripper
         self.robot = load_robot(spec.robot)
         self.rank: int | None = None
         self.available = 0
 
     def __call__(self, scene_cloud: PointCloud, object_cloud: PointCloud) -> Grasps:
+        from .foliation.pruning import ReachModel  # noqa: PLC0415
         from .kinematics import solve_ik  # noqa: PLC0415
 
         grasps = self.base(scene_cloud, object_cloud)
@@ -62,7 +83,11 @@ class SingleGraspPredictor:
         data = self.robot.model.createData()
         rng = np.random.default_rng(self.seed)
         world = grasps.in_world(object_cloud.object_pose)
+        # a grasp beyond the arm's reach bound has no IK solution: skip it without searching
+        in_reach = ReachModel.of(self.robot, data).slack_m(world[order]) >= 0 if len(order) else np.zeros(0, bool)
         for rank in range(self.from_rank, min(len(order), self.max_ranks)):
+            if not in_reach[rank]:
+                continue
             if solve_ik(self.robot, data, world[order[rank]], rng=rng, reference=self.robot.q_default, max_solutions=1):
                 self.rank = rank
                 return grasps.take(order[rank:rank + 1])
@@ -83,11 +108,12 @@ def plan_unimodal(spec: SceneSpec, *, settings: RegraspSettings = RegraspSetting
     deadline = time.perf_counter() + time_limit_s
     last: Plan | None = None
     rank, tried = 0, 0
+    base = _SameCloudsSameGrasps(spec, seed)
     while rank < max_ranks:
         remaining = deadline - time.perf_counter()
         if remaining <= 0:
             break
-        predictor = SingleGraspPredictor(spec, rank, seed=seed, max_ranks=max_ranks)
+        predictor = SingleGraspPredictor(spec, rank, seed=seed, max_ranks=max_ranks, base=base)
         plan = RegraspPlanner(spec, grasp_predictor=predictor, settings=direct).plan(seed=seed, time_limit_s=remaining)
         last = plan
         tried += predictor.rank is not None

@@ -29,6 +29,7 @@ import numpy as np
 
 from .errors import InvalidArgumentError
 from .geometry import Transform, invert, rotation_angle
+from .kinematics import grasp_pose
 from .object_model import build_object_model
 from .perception import ComPredictor, GraspPredictor, PointCloud, table_plane_from_spec
 from .planner import RegraspPlanner, RegraspSettings
@@ -115,6 +116,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
     say = progress or (lambda msg: log.info("%s", msg))
     deadline = time.perf_counter() + time_limit_s
     scene = Scene.from_spec(spec)
+    data = scene.make_data()
     plane = table_plane_from_spec(spec.table)
     names = scene.robot.planning_joints
     q = scene.q_init.copy()
@@ -123,12 +125,13 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
     observations = 1
     executed: list[Segment] = []
     plans: list[Plan] = []
+    jumps: list[int] = []                      # executed segments whose object_pose a look moved off the plan
     last_lift_com: list[float] | None = None
     queue: list[Segment] = []                  # what is left of the plan being executed
     reaches_goal = False                       # whether that plan ends at the goal (a reveal does not)
 
     def finish(status: str | None, reason: str | None) -> RunReport:
-        return _report(spec, robot, status, executed, plans, observations, pose, last_lift_com, reason, names)
+        return _report(spec, robot, status, executed, plans, observations, pose, last_lift_com, reason, names, jumps)
 
     while True:
         if not queue:
@@ -165,27 +168,65 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
         previous = executed[-1].action if executed else None
         robot.execute(segment)
         q = segment.path[-1].copy()
-        if not (segment.action == "release" and previous == "slide"):
+        if segment.action == "lift" and previous == "approach":
+            # look at the object in the hand: closing fingers can turn it (a grasp whose pads
+            # did not meet its faces flush), and the rest of the plan assumes the planned grasp
+            executed.append(segment)
+            held = grasp_pose(scene.robot, data, q) @ invert(segment.grasp)
+            model = _model(spec, view, pose, plane, settings)
+            in_hand = _observation(robot, q)
+            observations += 1
+            shift, turn, _ = _offset(register_planar(model, in_hand.points, held).pose, held)
+            if shift <= ACCEPT_M and turn <= ACCEPT_RAD:
+                continue
+            say(f"the object sits {shift * 1000:.1f} mm / {math.degrees(turn):.1f} deg off the planned grasp in the "
+                "hand: setting it down to look again and re-plan")
+            approach = executed[-2]
+            down = replace(segment, action="place", path=segment.path[::-1].copy(), time_from_start=None)
+            robot.execute(down)
+            executed.append(down)
+            segment = replace(approach, action="release", path=approach.path[::-1].copy(), time_from_start=None)
+            robot.execute(segment)
+            q = segment.path[-1].copy()
+            expected = grasp_pose(scene.robot, data, q) @ invert(segment.grasp)  # back on the table
+            expected[2, 3] = segment.object_pose[2, 3]
+            segment = replace(segment, object_pose=expected)
+            forced = True
+        elif segment.action == "release" and previous == "slide":
+            expected = segment.object_pose
+            model = _model(spec, view, pose, plane, settings)
+            forced = False
+        else:
             executed.append(segment)
             continue
-        # look where the slide left the object
-        model = build_object_model(_cloud(view, pose), plane, pose, name=spec.object.name, mass_kg=spec.object.mass,
-                                   friction=spec.object.friction, settings=settings.analysis.object_model)
+        # look where the slide (or the put-down) left the object
         view = _observation(robot, q)
         observations += 1
-        expected = segment.object_pose
-        fit = register_planar(model, view.points, expected)
-        shift = float(np.linalg.norm(fit.pose[:2, 3] - expected[:2, 3]))
-        turn = rotation_angle(expected[:3, :3].T @ fit.pose[:3, :3])
+        shift, turn, fit = _offset(register_planar(model, view.points, expected).pose, expected)
         on_plan = shift <= ACCEPT_M and turn <= ACCEPT_RAD
-        pose = expected.copy() if on_plan else fit.pose
+        pose = expected.copy() if on_plan else fit
         if not on_plan:
-            say(f"after the slide the object is {shift * 1000:.1f} mm / {math.degrees(turn):.1f} deg from the plan")
+            jumps.append(len(executed))
+            say(f"after the {previous if not forced else 'put-down'} the object is {shift * 1000:.1f} mm / "
+                f"{math.degrees(turn):.1f} deg from the plan")
         executed.append(replace(segment, object_pose=pose))
-        if queue and not (on_plan and _lifts_still_hold(spec, scene, q, pose, view, queue, settings,
-                                                        com_predictor or _oracle(spec, robot, settings, seed))):
+        if forced or (queue and not (on_plan and _lifts_still_hold(spec, scene, q, pose, view, queue, settings,
+                                                                   com_predictor or _oracle(spec, robot, settings,
+                                                                                            seed)))):
             queue = []
             reaches_goal = False
+
+
+def _model(spec: SceneSpec, view: ObjectObservation, pose: Transform, plane, settings: RegraspSettings):
+    """The object model of the last view, which a new view is registered against."""
+    return build_object_model(_cloud(view, pose), plane, pose, name=spec.object.name, mass_kg=spec.object.mass,
+                              friction=spec.object.friction, settings=settings.analysis.object_model)
+
+
+def _offset(fit: Transform, expected: Transform) -> tuple[float, float, Transform]:
+    """How far (m, in the table plane) and how much (rad) a registered pose lies from the expected one."""
+    return (float(np.linalg.norm(fit[:2, 3] - expected[:2, 3])), rotation_angle(expected[:3, :3].T @ fit[:3, :3]),
+            fit)
 
 
 def _lifts_still_hold(spec: SceneSpec, scene: Scene, q: np.ndarray, pose: Transform, view: ObjectObservation,
@@ -249,7 +290,7 @@ def _believed_scene(spec: SceneSpec, scene: Scene, q: np.ndarray, pose: Transfor
 
 def _report(spec: SceneSpec, robot: Robot, status: str | None, executed: list[Segment], plans: list[Plan],
             observations: int, believed: Transform, com: list[float] | None, reason: str | None,
-            joint_names: tuple[str, ...]) -> RunReport:
+            joint_names: tuple[str, ...], jumps: list[int]) -> RunReport:
     truth = getattr(robot, "true_object_pose", None)
     final = np.asarray(truth(), dtype=float) if callable(truth) else believed
     tilt_fn = getattr(robot, "in_hand_tilt_rad", None)
@@ -269,6 +310,8 @@ def _report(spec: SceneSpec, robot: Robot, status: str | None, executed: list[Se
         "mass": float(spec.object.mass)}
     if com is not None:
         stats["com_estimate"] = com
+    if jumps:
+        stats["observed_jumps"] = list(jumps)
     # every commanded segment, whatever became of the run; an unsolved run's document
     # takes the last plan's verdict and says why
     solved = status in (RunStatus.PLACED, RunStatus.MISSED, RunStatus.DROPPED) and bool(executed)
@@ -326,8 +369,6 @@ class RigidSimulation:
         return ObjectObservation(points=cloud.points, camera=camera)
 
     def execute(self, segment: Segment) -> None:
-        from .kinematics import grasp_pose  # noqa: PLC0415
-
         if not segment.holding:
             self._in_hand = None
             return

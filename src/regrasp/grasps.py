@@ -300,7 +300,10 @@ class AntipodalSettings:
     """Settings of `AntipodalGraspPredictor` (lengths in m, angles in rad).
 
     friction: Coulomb coefficient; the friction cone's half-angle is atan(friction).
-    n_seeds: near contacts sampled on the completed surface.
+    n_seeds: near contacts sampled on the completed surface. Where the object's
+      high-quality grasps are few, they are found only with many seeds: the grasps of a
+      hammer that both seat its faces flush and pass near its COM lie on a 1.4 cm strip of
+      the handle next to the head (400 seeds left hammer-far without one).
     approach_angles_rad: approach directions about the closing axis; 0 is top-down
       (x along the table's downward normal), ±π/2 side-on.
     depth_offsets_m: how far toward the fingertips the contacts sit from the grasp
@@ -325,7 +328,7 @@ class AntipodalSettings:
     """
 
     friction: float = 0.6
-    n_seeds: int = 400
+    n_seeds: int = 1200
     approach_angles_rad: tuple[float, ...] = tuple(float(a) for a in np.radians(np.arange(-90.0, 90.1, 15.0)))
     depth_offsets_m: tuple[float, ...] = (0.0, 0.01, 0.02)
     min_width_m: float = 0.005
