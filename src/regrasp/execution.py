@@ -10,7 +10,10 @@ showed only part of the object all change what the best next move is. `run` driv
 4. observe again, register the new view against the last model (`register_planar`) to
    learn where the object really is, and plan again from there (robot where it
    stopped, object where it was seen), until the object is placed, the planner gives
-   up, or `max_replans` is spent.
+   up, or `max_replans` is spent;
+5. after every lift, look at the object in the hand: if the closing fingers moved it off
+   the planned grasp, the rest of the plan would carry it to the wrong pose, so it is
+   set down along the lift, let go along the approach, seen again and re-planned.
 
 The result is a `RunReport` (FORMATS.md `regrasp.run/1`): `executed` is every segment
 commanded, in order, as one `regrasp.plan/1` document a checker can verify whole.
@@ -176,7 +179,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             model = _model(spec, view, pose, plane, settings)
             in_hand = _observation(robot, q)
             observations += 1
-            shift, turn, _ = _offset(register_planar(model, in_hand.points, held).pose, held)
+            shift, turn = _offset(register_planar(model, in_hand.points, held).pose, held)
             if shift <= ACCEPT_M and turn <= ACCEPT_RAD:
                 continue
             say(f"the object sits {shift * 1000:.1f} mm / {math.degrees(turn):.1f} deg off the planned grasp in the "
@@ -202,7 +205,8 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
         # look where the slide (or the put-down) left the object
         view = _observation(robot, q)
         observations += 1
-        shift, turn, fit = _offset(register_planar(model, view.points, expected).pose, expected)
+        fit = register_planar(model, view.points, expected).pose
+        shift, turn = _offset(fit, expected)
         on_plan = shift <= ACCEPT_M and turn <= ACCEPT_RAD
         pose = expected.copy() if on_plan else fit
         if not on_plan:
@@ -223,10 +227,9 @@ def _model(spec: SceneSpec, view: ObjectObservation, pose: Transform, plane, set
                               friction=spec.object.friction, settings=settings.analysis.object_model)
 
 
-def _offset(fit: Transform, expected: Transform) -> tuple[float, float, Transform]:
+def _offset(fit: Transform, expected: Transform) -> tuple[float, float]:
     """How far (m, in the table plane) and how much (rad) a registered pose lies from the expected one."""
-    return (float(np.linalg.norm(fit[:2, 3] - expected[:2, 3])), rotation_angle(expected[:3, :3].T @ fit[:3, :3]),
-            fit)
+    return float(np.linalg.norm(fit[:2, 3] - expected[:2, 3])), rotation_angle(expected[:3, :3].T @ fit[:3, :3])
 
 
 def _lifts_still_hold(spec: SceneSpec, scene: Scene, q: np.ndarray, pose: Transform, view: ObjectObservation,
