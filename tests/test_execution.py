@@ -164,18 +164,18 @@ class _TurnsInTheFingers(RigidSimulation):
         super().execute(segment)
 
 
-def test_an_object_turned_by_the_closing_fingers_is_seen_in_the_hand_set_down_and_replanned():
+def test_an_object_turned_by_the_closing_fingers_is_seen_where_it_lands_and_replanned():
     spec = load_scene(shared_path("scenes", "direct-cereal.json"))
     robot = _Recorder(_TurnsInTheFingers(spec, math.radians(8.0), seed=0))
     report = run(spec, robot, settings=ORACLE, seed=0, time_limit_s=400.0)
     assert report.status == RunStatus.PLACED, report.reason
     actions = [s.action for s in report.executed.segments]
-    first_lift = actions.index("lift")
-    assert actions[first_lift + 1:first_lift + 3] == ["place", "release"]  # set down where it was lifted
-    assert report.replans >= 1 and report.observations >= 3
+    first_release = actions.index("place") + 1
+    assert actions[first_release] == "release" and len(actions) > first_release + 1  # a second plan followed
+    assert report.replans >= 1 and report.observations == len(robot.looks) >= 4  # start, hand, landing, ...
     final = robot.true_object_pose()
     assert np.linalg.norm(final[:2, 3] - spec.object.goal[:2, 3]) <= GOAL_TOLERANCE_M
     jumps = report.stats["observed_jumps"]
-    assert jumps == [first_lift + 2]  # the release after the put-down carries the pose the camera saw
+    assert jumps == [first_release]  # the release carries the pose the camera saw, 8° off the goal
     problems = check_plan(spec, report.executed).violations
     assert all(v.segment_index in jumps for v in problems), [str(v) for v in problems]

@@ -11,9 +11,9 @@ showed only part of the object all change what the best next move is. `run` driv
    learn where the object really is, and plan again from there (robot where it
    stopped, object where it was seen), until the object is placed, the planner gives
    up, or `max_replans` is spent;
-5. after every lift, look at the object in the hand: if the closing fingers moved it off
-   the planned grasp, the rest of the plan would carry it to the wrong pose, so it is
-   set down along the lift, let go along the approach, seen again and re-planned.
+5. after every lift, look at the object in the hand (closing fingers can turn it), and
+   after the plan's last release look where it landed: if it lies outside the goal's
+   tolerance, plan again from there.
 
 The result is a `RunReport` (FORMATS.md `regrasp.run/1`): `executed` is every segment
 commanded, in order, as one `regrasp.plan/1` document a checker can verify whole.
@@ -54,6 +54,8 @@ ACCEPT_M = 0.005
 estimate's own error (about 3 mm) is not a slip, and the plan's bookkeeping allows 5 mm."""
 ACCEPT_RAD = math.radians(2.0)
 """... and within this angle (rad)."""
+MIN_VIEW_POINTS = 50
+"""Fewest object points a look in the hand or at the goal registers (fewer: not judged)."""
 
 
 class RunStatus:
@@ -132,6 +134,8 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
     last_lift_com: list[float] | None = None
     queue: list[Segment] = []                  # what is left of the plan being executed
     reaches_goal = False                       # whether that plan ends at the goal (a reveal does not)
+    delivered = False                          # a plan set the object down at its goal (a look may have missed it)
+    landing: Transform | None = None           # where the object will land, as the look in the hand saw it
 
     def finish(status: str | None, reason: str | None) -> RunReport:
         return _report(spec, robot, status, executed, plans, observations, pose, last_lift_com, reason, names, jumps)
@@ -141,10 +145,11 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             if reaches_goal:
                 return finish(None, None)
             if len(plans) > max_replans:
-                return finish(RunStatus.NO_PLAN, f"still not placed after {max_replans} re-plans")
+                return finish(None if delivered else RunStatus.NO_PLAN, f"still not placed after {max_replans} re-plans")
             remaining = deadline - time.perf_counter()
             if remaining <= 0:
-                return finish(RunStatus.NO_PLAN, "the run's time limit was spent before the object was placed")
+                return finish(None if delivered else RunStatus.NO_PLAN,
+                              "the run's time limit was spent before the object was placed")
             attempt = len(plans)
             current = _believed_scene(spec, scene, q, pose, view)
             com = com_predictor or _oracle(spec, robot, settings, seed + attempt)
@@ -163,7 +168,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             plans.append(plan)
             say(f"plan {attempt + 1}: {plan.status.value}" + (f" ({plan.reason})" if plan.reason else ""))
             if plan.status is not PlanStatus.SOLVED:
-                return finish(RunStatus.NO_PLAN, plan.reason or plan.status.value)
+                return finish(None if delivered else RunStatus.NO_PLAN, plan.reason or plan.status.value)
             if any(seg.action == "lift" for seg in plan.segments):
                 last_lift_com = list(plan.stats.get("com_estimate", []))
             queue = list(plan.segments)
@@ -172,37 +177,44 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
         robot.execute(segment)
         q = segment.path[-1].copy()
         if segment.action == "lift" and previous == "approach":
-            # look at the object in the hand: closing fingers can turn it (a grasp whose pads
-            # did not meet its faces flush), and the rest of the plan assumes the planned grasp
+            # look at the object in the hand: closing fingers can turn it (flat pads that did
+            # not meet its faces flush), and the rest of the plan carries it as planned
             executed.append(segment)
-            held = grasp_pose(scene.robot, data, q) @ invert(segment.grasp)
-            model = _model(spec, view, pose, plane, settings)
+            hand = grasp_pose(scene.robot, data, q)
+            held = hand @ invert(segment.grasp)
             in_hand = _observation(robot, q)
             observations += 1
-            shift, turn = _offset(register_planar(model, in_hand.points, held).pose, held)
-            if shift <= ACCEPT_M and turn <= ACCEPT_RAD:
-                continue
-            say(f"the object sits {shift * 1000:.1f} mm / {math.degrees(turn):.1f} deg off the planned grasp in the "
-                "hand: setting it down to look again and re-plan")
-            approach = executed[-2]
-            down = replace(segment, action="place", path=segment.path[::-1].copy(), time_from_start=None)
-            robot.execute(down)
-            executed.append(down)
-            segment = replace(approach, action="release", path=approach.path[::-1].copy(), time_from_start=None)
-            robot.execute(segment)
-            q = segment.path[-1].copy()
-            expected = grasp_pose(scene.robot, data, q) @ invert(segment.grasp)  # back on the table
-            expected[2, 3] = segment.object_pose[2, 3]
-            segment = replace(segment, object_pose=expected)
-            forced = True
-        elif segment.action == "release" and previous == "slide":
-            expected = segment.object_pose
+            seen = _register(_model(spec, view, pose, plane, settings), in_hand, held)
+            shift, turn = _offset(seen, held) if seen is not None else (0.0, 0.0)
+            if shift > ACCEPT_M or turn > ACCEPT_RAD:
+                landing = _landing(scene, data, hand, seen, queue)
+                say(f"the object sits {shift * 1000:.1f} mm / {math.degrees(turn):.1f} deg off the planned grasp in "
+                    "the hand" + ("" if landing is None else ": it will be looked at where it lands"))
+            continue
+        if segment.action == "release" and previous == "place" and not queue and reaches_goal:
+            # look where the plan left the object: it may have moved in the hand on the way
+            expected = landing if landing is not None else segment.object_pose
             model = _model(spec, view, pose, plane, settings)
-            forced = False
-        else:
+            last = _observation(robot, q)
+            observations += 1
+            fit = _register(model, last, expected)
+            miss = _offset(fit, segment.object_pose) if fit is not None else (0.0, 0.0)
+            landing = None
+            if miss[0] <= GOAL_TOLERANCE_M and miss[1] <= GOAL_TOLERANCE_RAD:
+                executed.append(segment)
+                continue
+            say(f"the object was placed {miss[0] * 1000:.1f} mm / {math.degrees(miss[1]):.1f} deg from its goal: "
+                "planning again from where it lies")
+            jumps.append(len(executed))
+            executed.append(replace(segment, object_pose=fit))
+            view, pose, reaches_goal, delivered = last, fit, False, True
+            continue
+        if not (segment.action == "release" and previous == "slide"):
             executed.append(segment)
             continue
-        # look where the slide (or the put-down) left the object
+        # look where the slide left the object
+        expected = segment.object_pose
+        model = _model(spec, view, pose, plane, settings)
         view = _observation(robot, q)
         observations += 1
         fit = register_planar(model, view.points, expected).pose
@@ -211,12 +223,10 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
         pose = expected.copy() if on_plan else fit
         if not on_plan:
             jumps.append(len(executed))
-            say(f"after the {previous if not forced else 'put-down'} the object is {shift * 1000:.1f} mm / "
-                f"{math.degrees(turn):.1f} deg from the plan")
+            say(f"after the slide the object is {shift * 1000:.1f} mm / {math.degrees(turn):.1f} deg from the plan")
         executed.append(replace(segment, object_pose=pose))
-        if forced or (queue and not (on_plan and _lifts_still_hold(spec, scene, q, pose, view, queue, settings,
-                                                                   com_predictor or _oracle(spec, robot, settings,
-                                                                                            seed)))):
+        if queue and not (on_plan and _lifts_still_hold(spec, scene, q, pose, view, queue, settings,
+                                                        com_predictor or _oracle(spec, robot, settings, seed))):
             queue = []
             reaches_goal = False
 
@@ -225,6 +235,23 @@ def _model(spec: SceneSpec, view: ObjectObservation, pose: Transform, plane, set
     """The object model of the last view, which a new view is registered against."""
     return build_object_model(_cloud(view, pose), plane, pose, name=spec.object.name, mass_kg=spec.object.mass,
                               friction=spec.object.friction, settings=settings.analysis.object_model)
+
+
+def _register(model, view: ObjectObservation, initial: Transform) -> Transform | None:
+    """The registered pose of the object in `view`, or None when the camera sees too little
+    of it to tell (it fell out of view)."""
+    if len(view.points) < MIN_VIEW_POINTS:
+        return None
+    return register_planar(model, view.points, initial).pose
+
+
+def _landing(scene: Scene, data, hand: Transform, seen: Transform, rest: list[Segment]) -> Transform | None:
+    """Where the rest of the plan will set the object down, carrying it as it was seen in
+    the hand (`seen`, with the hand at `hand`); None when the rest does not place it."""
+    place = next((s for s in rest if s.action == "place"), None)
+    if place is None:
+        return None
+    return grasp_pose(scene.robot, data, place.path[-1]) @ invert(hand) @ seen
 
 
 def _offset(fit: Transform, expected: Transform) -> tuple[float, float]:
