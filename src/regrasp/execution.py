@@ -184,7 +184,8 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             held = hand @ invert(segment.grasp)
             in_hand = _observation(robot, q)
             observations += 1
-            seen = _register(_model(spec, view, pose, plane, settings), in_hand, held)
+            fit = _register(_model(spec, view, pose, plane, settings), in_hand, held)
+            seen = None if fit is None else fit.pose
             shift, turn = _offset(seen, held) if seen is not None else (0.0, 0.0)
             if shift > ACCEPT_M or turn > ACCEPT_RAD:
                 landing = _landing(scene, data, hand, seen, queue)
@@ -193,11 +194,14 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             continue
         if segment.action == "release" and previous == "place" and not queue and reaches_goal:
             # look where the plan left the object: it may have moved in the hand on the way
-            expected = landing if landing is not None else segment.object_pose
             model = _model(spec, view, pose, plane, settings)
             last = _observation(robot, q)
             observations += 1
-            fit = _register(model, last, expected)
+            # from the plan's pose and from where the look in the hand said it would land: the
+            # better fit wins (a look in the air is rougher than one on the table)
+            fits = [f for f in (_register(model, last, start) for start in (segment.object_pose, landing)
+                                if start is not None) if f is not None]
+            fit = min(fits, key=lambda f: f.rms_m).pose if fits else None
             miss = _offset(fit, segment.object_pose) if fit is not None else (0.0, 0.0)
             landing = None
             if miss[0] <= GOAL_TOLERANCE_M and miss[1] <= GOAL_TOLERANCE_RAD:
@@ -237,12 +241,12 @@ def _model(spec: SceneSpec, view: ObjectObservation, pose: Transform, plane, set
                               friction=spec.object.friction, settings=settings.analysis.object_model)
 
 
-def _register(model, view: ObjectObservation, initial: Transform) -> Transform | None:
-    """The registered pose of the object in `view`, or None when the camera sees too little
-    of it to tell (it fell out of view)."""
+def _register(model, view: ObjectObservation, initial: Transform):
+    """The registration (`PlanarFit`) of the object in `view`, or None when the camera sees
+    too little of it to tell (it fell out of view)."""
     if len(view.points) < MIN_VIEW_POINTS:
         return None
-    return register_planar(model, view.points, initial).pose
+    return register_planar(model, view.points, initial)
 
 
 def _landing(scene: Scene, data, hand: Transform, seen: Transform, rest: list[Segment]) -> Transform | None:
