@@ -10,7 +10,10 @@ showed only part of the object all change what the best next move is. `run` driv
 4. observe again, register the new view against the last model (`register_planar`) to
    learn where the object really is, and plan again from there (robot where it
    stopped, object where it was seen), until the object is placed, the planner gives
-   up, or `max_replans` is spent.
+   up, or `max_replans` is spent;
+5. after every lift, look at the object in the hand (closing fingers can turn it), and
+   after the plan's last release look where it landed: if it lies outside the goal's
+   tolerance, plan again from there.
 
 The result is a `RunReport` (FORMATS.md `regrasp.run/1`): `executed` is every segment
 commanded, in order, as one `regrasp.plan/1` document a checker can verify whole.
@@ -30,6 +33,7 @@ import numpy as np
 from .errors import InvalidArgumentError
 from .foliation.manifolds import ActionKind
 from .geometry import Transform, invert, rotation_angle
+from .kinematics import grasp_pose
 from .perception.object_model import build_object_model
 from .perception import ComPredictor, GraspPredictor, PointCloud, table_plane_from_spec
 from .planner import RegraspPlanner, RegraspSettings
@@ -51,6 +55,8 @@ ACCEPT_M = 0.005
 estimate's own error (about 3 mm) is not a slip, and the plan's bookkeeping allows 5 mm."""
 ACCEPT_RAD = math.radians(2.0)
 """... and within this angle (rad)."""
+MIN_VIEW_POINTS = 50
+"""Fewest object points a look in the hand or at the goal registers (fewer: not judged)."""
 
 
 class RunStatus:
@@ -116,6 +122,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
     say = progress or (lambda msg: log.info("%s", msg))
     deadline = time.perf_counter() + time_limit_s
     scene = Scene.from_spec(spec)
+    data = scene.make_data()
     plane = table_plane_from_spec(spec.table)
     names = scene.robot.planning_joints
     q = scene.q_init.copy()
@@ -124,22 +131,26 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
     observations = 1
     executed: list[Segment] = []
     plans: list[Plan] = []
+    jumps: list[int] = []                      # executed segments whose object_pose a look moved off the plan
     last_lift_com: list[float] | None = None
     queue: list[Segment] = []                  # what is left of the plan being executed
     reaches_goal = False                       # whether that plan ends at the goal (a reveal does not)
+    delivered = False                          # a plan set the object down at its goal (a look may have missed it)
+    landing: Transform | None = None           # where the object will land, as the look in the hand saw it
 
     def finish(status: str | None, reason: str | None) -> RunReport:
-        return _report(spec, robot, status, executed, plans, observations, pose, last_lift_com, reason, names)
+        return _report(spec, robot, status, executed, plans, observations, pose, last_lift_com, reason, names, jumps)
 
     while True:
         if not queue:
             if reaches_goal:
                 return finish(None, None)
             if len(plans) > max_replans:
-                return finish(RunStatus.NO_PLAN, f"still not placed after {max_replans} re-plans")
+                return finish(None if delivered else RunStatus.NO_PLAN, f"still not placed after {max_replans} re-plans")
             remaining = deadline - time.perf_counter()
             if remaining <= 0:
-                return finish(RunStatus.NO_PLAN, "the run's time limit was spent before the object was placed")
+                return finish(None if delivered else RunStatus.NO_PLAN,
+                              "the run's time limit was spent before the object was placed")
             attempt = len(plans)
             current = _believed_scene(spec, scene, q, pose, view)
             com = com_predictor or _oracle(spec, robot, settings, seed + attempt)
@@ -158,7 +169,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             plans.append(plan)
             say(f"plan {attempt + 1}: {plan.status.value}" + (f" ({plan.reason})" if plan.reason else ""))
             if plan.status is not PlanStatus.SOLVED:
-                return finish(RunStatus.NO_PLAN, plan.reason or plan.status.value)
+                return finish(None if delivered else RunStatus.NO_PLAN, plan.reason or plan.status.value)
             if any(seg.action == ActionKind.LIFT for seg in plan.segments):
                 last_lift_com = list(plan.stats.get("com_estimate", []))
             queue = list(plan.segments)
@@ -166,27 +177,91 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
         previous = executed[-1].action if executed else None
         robot.execute(segment)
         q = segment.path[-1].copy()
+        if segment.action == ActionKind.LIFT and previous == ActionKind.APPROACH:
+            # look at the object in the hand: closing fingers can turn it (flat pads that did
+            # not meet its faces flush), and the rest of the plan carries it as planned
+            executed.append(segment)
+            hand = grasp_pose(scene.robot, data, q)
+            held = hand @ invert(segment.grasp)
+            in_hand = _observation(robot, q)
+            observations += 1
+            fit = _register(_model(spec, view, pose, plane, settings), in_hand, held)
+            seen = None if fit is None else fit.pose
+            shift, turn = _offset(seen, held) if seen is not None else (0.0, 0.0)
+            if shift > ACCEPT_M or turn > ACCEPT_RAD:
+                landing = _landing(scene, data, hand, seen, queue)
+                say(f"the object sits {shift * 1000:.1f} mm / {math.degrees(turn):.1f} deg off the planned grasp in "
+                    "the hand" + ("" if landing is None else ": it will be looked at where it lands"))
+            continue
+        if segment.action == ActionKind.RELEASE and previous == ActionKind.PLACE and not queue and reaches_goal:
+            # look where the plan left the object: it may have moved in the hand on the way
+            model = _model(spec, view, pose, plane, settings)
+            last = _observation(robot, q)
+            observations += 1
+            # from the plan's pose and from where the look in the hand said it would land: the
+            # better fit wins (a look in the air is rougher than one on the table)
+            fits = [f for f in (_register(model, last, start) for start in (segment.object_pose, landing)
+                                if start is not None) if f is not None]
+            fit = min(fits, key=lambda f: f.rms_m).pose if fits else None
+            miss = _offset(fit, segment.object_pose) if fit is not None else (0.0, 0.0)
+            landing = None
+            if miss[0] <= GOAL_TOLERANCE_M and miss[1] <= GOAL_TOLERANCE_RAD:
+                executed.append(segment)
+                continue
+            say(f"the object was placed {miss[0] * 1000:.1f} mm / {math.degrees(miss[1]):.1f} deg from its goal: "
+                "planning again from where it lies")
+            jumps.append(len(executed))
+            executed.append(replace(segment, object_pose=fit))
+            view, pose, reaches_goal, delivered = last, fit, False, True
+            continue
         if not (segment.action == ActionKind.RELEASE and previous == ActionKind.SLIDE):
             executed.append(segment)
             continue
         # look where the slide left the object
-        model = build_object_model(_cloud(view, pose), plane, pose, name=spec.object.name, mass_kg=spec.object.mass,
-                                   friction=spec.object.friction, settings=settings.analysis.object_model)
+        expected = segment.object_pose
+        model = _model(spec, view, pose, plane, settings)
         view = _observation(robot, q)
         observations += 1
-        expected = segment.object_pose
-        fit = register_planar(model, view.points, expected)
-        shift = float(np.linalg.norm(fit.pose[:2, 3] - expected[:2, 3]))
-        turn = rotation_angle(expected[:3, :3].T @ fit.pose[:3, :3])
+        fit = register_planar(model, view.points, expected).pose
+        shift, turn = _offset(fit, expected)
         on_plan = shift <= ACCEPT_M and turn <= ACCEPT_RAD
-        pose = expected.copy() if on_plan else fit.pose
+        pose = expected.copy() if on_plan else fit
         if not on_plan:
+            jumps.append(len(executed))
             say(f"after the slide the object is {shift * 1000:.1f} mm / {math.degrees(turn):.1f} deg from the plan")
         executed.append(replace(segment, object_pose=pose))
         if queue and not (on_plan and _lifts_still_hold(spec, scene, q, pose, view, queue, settings,
                                                         com_predictor or _oracle(spec, robot, settings, seed))):
             queue = []
             reaches_goal = False
+
+
+def _model(spec: SceneSpec, view: ObjectObservation, pose: Transform, plane, settings: RegraspSettings):
+    """The object model of the last view, which a new view is registered against."""
+    return build_object_model(_cloud(view, pose), plane, pose, name=spec.object.name, mass_kg=spec.object.mass,
+                              friction=spec.object.friction, settings=settings.analysis.object_model)
+
+
+def _register(model, view: ObjectObservation, initial: Transform):
+    """The registration (`PlanarFit`) of the object in `view`, or None when the camera sees
+    too little of it to tell (it fell out of view)."""
+    if len(view.points) < MIN_VIEW_POINTS:
+        return None
+    return register_planar(model, view.points, initial)
+
+
+def _landing(scene: Scene, data, hand: Transform, seen: Transform, rest: list[Segment]) -> Transform | None:
+    """Where the rest of the plan will set the object down, carrying it as it was seen in
+    the hand (`seen`, with the hand at `hand`); None when the rest does not place it."""
+    place = next((s for s in rest if s.action == ActionKind.PLACE), None)
+    if place is None:
+        return None
+    return grasp_pose(scene.robot, data, place.path[-1]) @ invert(hand) @ seen
+
+
+def _offset(fit: Transform, expected: Transform) -> tuple[float, float]:
+    """How far (m, in the table plane) and how much (rad) a registered pose lies from the expected one."""
+    return float(np.linalg.norm(fit[:2, 3] - expected[:2, 3])), rotation_angle(expected[:3, :3].T @ fit[:3, :3])
 
 
 def _lifts_still_hold(spec: SceneSpec, scene: Scene, q: np.ndarray, pose: Transform, view: ObjectObservation,
@@ -250,7 +325,7 @@ def _believed_scene(spec: SceneSpec, scene: Scene, q: np.ndarray, pose: Transfor
 
 def _report(spec: SceneSpec, robot: Robot, status: str | None, executed: list[Segment], plans: list[Plan],
             observations: int, believed: Transform, com: list[float] | None, reason: str | None,
-            joint_names: tuple[str, ...]) -> RunReport:
+            joint_names: tuple[str, ...], jumps: list[int]) -> RunReport:
     truth = getattr(robot, "true_object_pose", None)
     final = np.asarray(truth(), dtype=float) if callable(truth) else believed
     tilt_fn = getattr(robot, "in_hand_tilt_rad", None)
@@ -270,6 +345,8 @@ def _report(spec: SceneSpec, robot: Robot, status: str | None, executed: list[Se
         "mass": float(spec.object.mass)}
     if com is not None:
         stats["com_estimate"] = com
+    if jumps:
+        stats["observed_jumps"] = list(jumps)
     # every commanded segment, whatever became of the run; an unsolved run's document
     # takes the last plan's verdict and says why
     solved = status in (RunStatus.PLACED, RunStatus.MISSED, RunStatus.DROPPED) and bool(executed)
@@ -327,8 +404,6 @@ class RigidSimulation:
         return ObjectObservation(points=cloud.points, camera=camera)
 
     def execute(self, segment: Segment) -> None:
-        from .kinematics import grasp_pose  # noqa: PLC0415
-
         if not segment.holding:
             self._in_hand = None
             return

@@ -24,7 +24,7 @@ carries) is `regrasp.grasps`.
 
 from __future__ import annotations
 
-from .antipodal import AntipodalGraspPredictor, AntipodalSettings
+from .antipodal import AntipodalGraspPredictor, AntipodalSettings, pads_seat
 from .camera import DepthCamera, default_camera_pose, simulate_depth_camera
 from .clouds import Plane, PointCloud, estimate_normals, estimate_table_plane, table_plane_from_spec
 from .completion import CompletedShape, complete_on_table
@@ -37,5 +37,5 @@ __all__ = [
     "Grasps", "GripperGeometry", "OracleComPredictor", "Plane", "PointCloud", "TableCompletionComPredictor",
     "complete_on_table", "default_camera_pose", "estimate_normals", "estimate_table_plane", "flipped",
     "grasps_from_contact_graspnet", "simulate_depth_camera", "table_plane_from_spec", "true_center_of_mass",
-    "world_to_object",
+    "world_to_object", "pads_seat",
 ]
