@@ -25,6 +25,7 @@ import pytest
 pytest.importorskip("mujoco")
 pytest.importorskip("toppra")
 
+from regrasp.errors import KinematicsError  # noqa: E402
 from regrasp.geometry import pose_from_xyz_rpy, rotation_angle  # noqa: E402
 from regrasp.io import load_scene, parse_scene  # noqa: E402
 from regrasp.kinematics import cartesian_path, solve_ik, translation  # noqa: E402
@@ -54,11 +55,27 @@ def bar():
     return parse_scene(doc)
 
 
-def _down(spec, robot, data, grasp):
+def _down(spec, robot, data, grasp, *, then=()):
+    """From above the grasp straight down to it, then the straight moves `then` (world-frame
+    displacements), from the first IK start whose whole chain of straight moves exists.
+
+    An IK start is one of many equally valid arms; some reach the grasp with a joint so
+    near its limit that a straight move from there runs into it, so the fixture tries
+    seeded starts in order rather than depend on which solution the solver finds first.
+    """
     grasp_world = spec.object.start @ grasp
-    q_pre = solve_ik(robot, data, translation(dz=0.08) @ grasp_world, rng=np.random.default_rng(0),
-                     reference=robot.q_default)[0]
-    return cartesian_path(robot, data, q_pre, translation(dz=-0.08))
+    last: KinematicsError | None = None
+    for seed in range(10):
+        q_pre = solve_ik(robot, data, translation(dz=0.08) @ grasp_world, rng=np.random.default_rng(seed),
+                         reference=robot.q_default)[0]
+        try:
+            paths = [cartesian_path(robot, data, q_pre, translation(dz=-0.08))]
+            for move in then:
+                paths.append(cartesian_path(robot, data, paths[-1][-1], move))
+            return paths
+        except KinematicsError as exc:
+            last = exc
+    raise AssertionError(f"no IK start of the first 10 seeds makes these straight moves: {last}")
 
 
 def _from(spec, path):
@@ -71,9 +88,7 @@ def _from(spec, path):
 def _slide_segments(spec, shift_xy):
     robot = load_robot(spec.robot)
     data = robot.model.createData()
-    down = _down(spec, robot, data, TOP_GRASP)
-    slide = cartesian_path(robot, data, down[-1], translation(*shift_xy))
-    up = cartesian_path(robot, data, slide[-1], translation(dz=0.08))
+    down, slide, up = _down(spec, robot, data, TOP_GRASP, then=(translation(*shift_xy), translation(dz=0.08)))
     moved = translation(*shift_xy) @ spec.object.start
     return [Segment(mode="regrasp", action="approach", holding=False, path=down, object_pose=spec.object.start,
                     grasp=TOP_GRASP),
@@ -84,8 +99,7 @@ def _slide_segments(spec, shift_xy):
 def _lift_segments(spec, grasp):
     robot = load_robot(spec.robot)
     data = robot.model.createData()
-    down = _down(spec, robot, data, grasp)
-    up = cartesian_path(robot, data, down[-1], translation(dz=0.10))
+    down, up = _down(spec, robot, data, grasp, then=(translation(dz=0.10),))
     return [Segment(mode="regrasp", action="approach", holding=False, path=down, object_pose=spec.object.start,
                     grasp=grasp),
             Segment(mode="transfer", action="lift", holding=True, path=up, grasp=grasp)]

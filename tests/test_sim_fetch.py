@@ -13,6 +13,7 @@ import pytest
 pytest.importorskip("mujoco")
 pytest.importorskip("toppra")
 
+from regrasp.errors import KinematicsError  # noqa: E402
 from regrasp.geometry import pose_from_xyz_rpy, rotation_angle  # noqa: E402
 from regrasp.io import load_scene  # noqa: E402
 from regrasp.kinematics import cartesian_path, frame_pose, solve_ik, translation  # noqa: E402
@@ -58,10 +59,19 @@ def _slide_plan(spec, robot, shift_xy: tuple[float, float]) -> Plan:
     data = robot.model.createData()
     grasp_world = spec.object.start @ TOP_GRASP
     pregrasp = translation(dz=0.08) @ grasp_world
-    q_pre = solve_ik(robot, data, pregrasp, rng=np.random.default_rng(0), reference=robot.q_default)[0]
-    down = cartesian_path(robot, data, q_pre, translation(dz=-0.08))
-    slide = cartesian_path(robot, data, down[-1], translation(*shift_xy))
-    up = cartesian_path(robot, data, slide[-1], translation(dz=0.08))
+    # the first seeded IK start whose straight moves all exist (some valid arms reach the
+    # grasp with a joint so near its limit that the slide runs into it)
+    for seed in range(10):
+        q_pre = solve_ik(robot, data, pregrasp, rng=np.random.default_rng(seed), reference=robot.q_default)[0]
+        try:
+            down = cartesian_path(robot, data, q_pre, translation(dz=-0.08))
+            slide = cartesian_path(robot, data, down[-1], translation(*shift_xy))
+            up = cartesian_path(robot, data, slide[-1], translation(dz=0.08))
+            break
+        except KinematicsError:
+            continue
+    else:
+        raise AssertionError("no IK start of the first 10 seeds makes the approach, slide and release")
     moved = translation(*shift_xy) @ spec.object.start
     return Plan(scene=spec.name, status=PlanStatus.SOLVED, joint_names=robot.planning_joints, segments=(
         Segment(mode="regrasp", action="approach", holding=False, path=down, object_pose=spec.object.start,
