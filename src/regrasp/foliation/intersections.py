@@ -46,6 +46,7 @@ from ..collision import CollisionChecker, Situation
 from ..deadline import Deadline
 from ..errors import InvalidArgumentError, KinematicsError
 from ..geometry import Transform, check_transform, real_array, yaw_of
+from ..perception.predictors import flipped_poses
 from ..kinematics import IkSettings, cartesian_path, solve_ik, translation
 from ..scene import Scene
 from .constraints import object_width_along
@@ -479,7 +480,7 @@ class IntersectionSampler:
                      | hand.blocked(T @ retreat, poses[p], fingers_may_touch=False))
 
         # -- cheap tests over every grasp variant × placement; the hand at the start
-        variants_in = np.concatenate([g_in, _flip(g_in)]) if s.flipped else g_in
+        variants_in = np.concatenate([g_in, flipped_poses(g_in)]) if s.flipped else g_in
         world = np.einsum("pij,gjk->pgik", np.asarray(poses), variants_in)
         flat = world.reshape(-1, 4, 4)
         ok = (ReachModel.of(scene.robot, solver.data).slack_m(flat) + s.reach_margin_m >= 0)
@@ -598,13 +599,6 @@ def _reusable(prior: IntersectionSet | None) -> dict[bytes, GraspAtPlacement]:
         raise InvalidArgumentError("prior", "was cut by the clock: reusing it would make the set depend on time")
     return {_pair_key(prior.grasps[it.grasp_id], prior.placements[it.placement_id]): it for it in prior.items
             if it.liftable or not prior.high_quality[it.grasp_id]}
-
-
-def _flip(poses: np.ndarray) -> np.ndarray:
-    """Grasps turned 180° about their approach axis (y and z negated), as `perception.flipped`."""
-    out = np.array(poses)
-    out[:, :3, 1:3] *= -1
-    return out
 
 
 def _grasp_neighbours(poses: np.ndarray) -> np.ndarray:

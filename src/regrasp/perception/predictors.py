@@ -106,9 +106,14 @@ class Grasps:
 def flipped(grasps: Grasps) -> Grasps:
     """The same grasps turned 180° about their approach axis (y and z negated): the same
     physical grasp for a symmetric jaw, another wrist configuration for the arm."""
-    poses = np.array(grasps.poses)
-    poses[:, :3, 1:3] *= -1
-    return Grasps(poses, grasps.widths, grasps.scores)
+    return Grasps(flipped_poses(grasps.poses), grasps.widths, grasps.scores)
+
+
+def flipped_poses(poses: np.ndarray) -> np.ndarray:
+    """(K,4,4) grasp frames turned 180° about their approach axis (y and z negated)."""
+    out = np.array(poses)
+    out[:, :3, 1:3] *= -1
+    return out
 
 
 def world_to_object(point_world: np.ndarray, object_pose: Transform) -> np.ndarray:

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InvalidArgumentError
+from ..foliation.manifolds import ActionKind
 from ..geometry import Transform, invert, rotation_angle, wrap_angle, yaw_of
 from ..robots import FETCH_FINGER_TRAVEL_M
 from ..specs import SceneSpec
@@ -50,7 +51,7 @@ DROP_SLIP_M = 0.03
 """The object is dropped when the point of it that sat between the pads moves this far from
 the grasp frame while held, or when it ends below the table top."""
 PATCH_TOLERANCE_M = 0.001
-OFF_TABLE_ACTIONS = ("lift", "transfer", "place")
+OFF_TABLE_ACTIONS = frozenset(k for k in ActionKind if k.off_table)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

@@ -45,6 +45,7 @@ import numpy as np
 
 from ..errors import InvalidArgumentError
 from ..geometry import Transform
+from ..grasps import GRAVITY_M_S2
 from ..specs import SceneSpec
 from . import _mjcf
 
@@ -226,7 +227,7 @@ def build_fetch_model(spec: SceneSpec, *, q: np.ndarray, object_pose: Transform 
     for m in scene_meshes:
         asset.append(ET.fromstring(m))
     option = ET.SubElement(doc, "option", {
-        "timestep": f"{timestep:.6g}", "gravity": "0 0 -9.81", "integrator": "implicitfast", "cone": "elliptic",
+        "timestep": f"{timestep:.6g}", "gravity": f"0 0 {-GRAVITY_M_S2:.6g}", "integrator": "implicitfast", "cone": "elliptic",
         "impratio": "10", "noslip_iterations": "30"})
     ET.SubElement(option, "flag", {"multiccd": "enable"})
     doc.find("compiler").set("inertiafromgeom", "auto")

@@ -19,6 +19,7 @@ import numpy as np
 
 from ..errors import InvalidArgumentError, KinematicsError
 from ..geometry import Transform, pose_from_xyz_rpy, rotation_angle
+from ..grasps import GRAVITY_M_S2
 from ..specs import SceneSpec
 from ..trajectory import Plan, PlanStatus, Segment
 from .pads import PadPatch
@@ -108,7 +109,7 @@ def measure_holding_limit(spec: SceneSpec, grasp: Transform, *, ramp_to_nm: floa
     def gravity_about_axis() -> float:
         T_o, T_g = run.object_pose(), run.gripper_pose()
         lever = T_o[:3, :3] @ com_local + T_o[:3, 3] - T_g[:3, 3]
-        return float(np.cross(lever, np.array([0.0, 0.0, -9.81 * mass])) @ axis)
+        return float(np.cross(lever, np.array([0.0, 0.0, -GRAVITY_M_S2 * mass])) @ axis)
 
     reference = run.in_hand()
     gravity0 = gravity_about_axis()
