@@ -180,6 +180,31 @@ def test_every_run_returns_by_its_deadline(scene: str, limit: float) -> None:
 # ------------------------------------------------------------------ anytime: a found plan may be improved, on request
 
 @pytest.mark.slow
+def test_an_improving_run_whose_later_stage_runs_over_still_answers_its_best_plan() -> None:
+    """With `improve`, a plan found before the deadline is the answer even when the stage in
+    progress at the deadline does not return (here a user's progress callback that blocks as
+    the next sampling level starts, as a slow logger or UI might): the watchdog hands back
+    the best plan, not a timeout."""
+    scene = load_scene(shared_path("scenes", "direct-can.json"))
+    limit = 20.0
+    seen: list[str] = []
+
+    def blocking_progress(message: str) -> None:
+        seen.append(message)
+        if message.startswith("level 1:"):  # level 0 has been worked; the run is improving
+            time.sleep(limit + 2 * allowed_overrun_s(limit))
+
+    improving = RegraspSettings(analysis=AnalysisSettings(com="oracle"), improve=True)
+    planner = RegraspPlanner(scene, settings=improving)
+    t = time.perf_counter()
+    plan = planner.plan(seed=1, time_limit_s=limit, progress=blocking_progress)
+    wall = time.perf_counter() - t
+    assert any(m.startswith("level 1:") for m in seen), "the run never reached a second level"
+    assert plan.status is PlanStatus.SOLVED, plan.reason
+    assert wall <= limit + allowed_overrun_s(limit)
+
+
+@pytest.mark.slow
 def test_improving_a_found_plan_is_optional_and_never_makes_it_longer() -> None:
     scene = load_scene(shared_path("scenes", "direct-can.json"))
     limit = 40.0

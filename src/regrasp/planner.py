@@ -215,5 +215,9 @@ class RegraspPlanner:
             raise outcome["error"]  # type: ignore[misc]
         if "plan" in outcome:
             return outcome["plan"]  # type: ignore[return-value]
+        if run.best is not None:  # improve: a plan was found before the stage that ran over
+            log.info("plan %s: the deadline passed during %s; returning the best plan found", self.scene.name,
+                     run.activity)
+            return run.finish(t0, PlanStatus.SOLVED, run.best.segments, None, run.last_task())
         log.warning("plan %s: the deadline passed during %s; returning a timeout", self.scene.name, run.activity)
         return run.finish(t0, PlanStatus.TIMEOUT, (), f"time ran out during {run.activity}: {run.open_work()}")

@@ -104,6 +104,9 @@ class Run:
         self.motion_queries = 0
         self.stats: dict = {}
         self.clock = StageClock()
+        self.best: Plan | None = None
+        """With `improve`, the best plan found so far: what the run answers when time runs out,
+        even in the middle of a stage the watchdog had to abandon."""
         self.activity = "perception"
         self.levels: list[Level] = []
 
@@ -167,7 +170,6 @@ class Run:
     def search(self, t0: float, analysis: GraspAnalysis) -> Plan:
         """Build and work the levels until a plan, a proof over the whole ladder, or the deadline."""
         ladder = self.settings.densify_rounds + 1
-        best: Plan | None = None
         while not self.deadline.expired():
             runnable = [lv for lv in self.levels if lv.task is not None and lv.proof is None and lv.dead is None
                         and not lv.stalled]
@@ -177,7 +179,7 @@ class Run:
                 if plan is not None:
                     if not self.settings.improve:
                         return plan
-                    best = self.better(best, plan)
+                    self.best = self.better(self.best, plan)
                     level.dead = "solved"
                 continue
             unfinished = [lv for lv in self.levels if not lv.sampler.complete]
@@ -187,8 +189,8 @@ class Run:
             if len(self.levels) >= ladder and all(lv.proof is not None for lv in self.levels[:ladder]):
                 return self.finish(t0, PlanStatus.INFEASIBLE, (), self.infeasible_reason(ladder))
             self.new_level(analysis)
-        if best is not None:  # improve: the best plan found, timed at its return
-            return self.finish(t0, PlanStatus.SOLVED, best.segments, None, self.last_task())
+        if self.best is not None:  # improve: the best plan found, timed at its return
+            return self.finish(t0, PlanStatus.SOLVED, self.best.segments, None, self.last_task())
         return self.finish(t0, PlanStatus.TIMEOUT, (), "no complete plan within the time limit; still open: "
                            f"{self.open_work()}", self.last_task())
 
