@@ -117,8 +117,9 @@ def _pose(data, body: int) -> Transform:
     return T
 
 
-class _Run:
-    """The mutable state of one `simulate_plan` call."""
+class PhysicsRun:
+    """The MuJoCo state of one executed plan: `simulate_plan` runs a whole plan on it, the
+    closed loop's `PhysicsSimulation` and the holding probe run theirs segment by segment."""
 
     def __init__(self, spec: SceneSpec, plan: Plan, fm: FetchModel) -> None:
         import mujoco  # noqa: PLC0415
@@ -290,7 +291,7 @@ def simulate_plan(spec: SceneSpec, plan: Plan, *, fetch_model: FetchModel | None
     if tuple(plan.joint_names) != fm.joint_names:
         raise InvalidArgumentError("plan.joint_names", "must equal the scene's planning joints",
                                    value=list(plan.joint_names))
-    run = _Run(spec, plan, fm)
+    run = PhysicsRun(spec, plan, fm)
     run.start()
     outcomes: list[SegmentOutcome] = []
     holding, max_tilt, dropped = False, 0.0, False

@@ -85,12 +85,12 @@ def lift_plan(spec: SceneSpec, grasp: Transform) -> Plan:
 def measure_holding_limit(spec: SceneSpec, grasp: Transform, *, ramp_to_nm: float | None = None) -> HoldingMeasurement:
     """Grasp, lift and twist (module docstring); `ramp_to_nm` defaults to 3× the predicted limit."""
     from ..perception import true_center_of_mass  # noqa: PLC0415
-    from .execute import _Run  # noqa: PLC0415
+    from .execute import PhysicsRun  # noqa: PLC0415
     from .fetch import build_fetch_model  # noqa: PLC0415
 
     plan = lift_plan(spec, grasp)
     fm = build_fetch_model(spec, q=plan.segments[0].path[0])
-    run = _Run(spec, plan, fm)
+    run = PhysicsRun(spec, plan, fm)
     run.start()
     approach, lift = plan.segments
     run.track(np.asarray(approach.path), np.asarray(approach.time_from_start))

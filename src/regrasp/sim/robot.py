@@ -32,7 +32,7 @@ from ..geometry import Transform, invert, rotation_angle
 from ..scene import Scene
 from ..specs import ObjectObservation, SceneSpec
 from ..trajectory import Plan, PlanStatus, Segment
-from .execute import DROP_SLIP_M, OFF_TABLE_ACTIONS, _Run
+from .execute import DROP_SLIP_M, OFF_TABLE_ACTIONS, PhysicsRun
 from .fetch import build_fetch_model
 
 log = logging.getLogger(__name__)
@@ -92,7 +92,7 @@ class PhysicsSimulation:
         start = Plan(scene=spec.name, status=PlanStatus.SOLVED, joint_names=self._fm.joint_names,
                      segments=(Segment(mode="regrasp", action="transit", holding=False, path=q0[None, :],
                                        object_pose=spec.object.start),))
-        self._run = _Run(spec, start, self._fm)
+        self._run = PhysicsRun(spec, start, self._fm)
         self._run.start()
         self._holding = False
         self._tilt = 0.0
