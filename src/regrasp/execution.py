@@ -138,6 +138,16 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
     delivered = False                          # a plan set the object down at its goal (a look may have missed it)
     landing: Transform | None = None           # where the object will land, as the look in the hand saw it
 
+    reference: tuple[ObjectObservation, Transform, object] | None = None
+
+    def reference_model():
+        """The object model of the last view, which new views register against: built once per
+        (view, pose), not once per look (a lift, a release and a slide may all look at it)."""
+        nonlocal reference
+        if reference is None or reference[0] is not view or reference[1] is not pose:
+            reference = (view, pose, _model(spec, view, pose, plane, settings))
+        return reference[2]
+
     def finish(status: str | None, reason: str | None) -> RunReport:
         return _report(spec, robot, status, executed, plans, observations, pose, last_lift_com, reason, names, jumps)
 
@@ -185,7 +195,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             held = hand @ invert(segment.grasp)
             in_hand = _observation(robot, q)
             observations += 1
-            fit = _register(_model(spec, view, pose, plane, settings), in_hand, held)
+            fit = _register(reference_model(), in_hand, held)
             seen = None if fit is None else fit.pose
             shift, turn = _offset(seen, held) if seen is not None else (0.0, 0.0)
             if shift > ACCEPT_M or turn > ACCEPT_RAD:
@@ -195,7 +205,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             continue
         if segment.action == ActionKind.RELEASE and previous == ActionKind.PLACE and not queue and reaches_goal:
             # look where the plan left the object: it may have moved in the hand on the way
-            model = _model(spec, view, pose, plane, settings)
+            model = reference_model()
             last = _observation(robot, q)
             observations += 1
             # from the plan's pose and from where the look in the hand said it would land: the
@@ -219,7 +229,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             continue
         # look where the slide left the object
         expected = segment.object_pose
-        model = _model(spec, view, pose, plane, settings)
+        model = reference_model()
         view = _observation(robot, q)
         observations += 1
         fit = register_planar(model, view.points, expected).pose
