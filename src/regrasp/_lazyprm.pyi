@@ -132,3 +132,15 @@ class PoseIk:
 
 def slab_extents(vertices: ArrayLike, grasps: ArrayLike, half_length_m: float,
                  half_height_m: float) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+def boxes_clear(points: ArrayLike, hull: ArrayLike, rotations: ArrayLike, origins: ArrayLike, centres: ArrayLike,
+                half_extents: ArrayLike, cell_m: float, free: np.ndarray) -> np.ndarray: ...
+
+
+def pads_seat(poses: ArrayLike, points: ArrayLike, normals: ArrayLike, x_lo: float, x_hi: float, half_z: float,
+              half_open: float, compliance: float, cos_cone: float) -> np.ndarray: ...
+
+
+def pad_contacts(poses: ArrayLike, points: ArrayLike, x_lo: float, x_hi: float, half_z: float,
+                 band: float) -> np.ndarray: ...

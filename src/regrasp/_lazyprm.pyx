@@ -1040,3 +1040,87 @@ def slab_extents(vertices, grasps, half_length_m, half_height_m):
     with nogil:
         slab_extents_core(<double*>V.data, nv, <double*>G.data, ng, L, H, <double*>lo.data, <double*>hi.data)
     return lo, hi
+
+
+# ------------------------------------------------------------------ grasp point tests
+# (speed, issue 15: the antipodal predictor's box and pad tests, regrasp.perception.antipodal)
+
+cdef extern from "_core/pads.hpp" namespace "regrasp" nogil:
+    void boxes_clear_core "regrasp::boxes_clear"(const double* P, int n_pts, const double* hull, int nh,
+                                                 const double* R, const double* O, int K, const double* C,
+                                                 const double* H, int nb, double cell, unsigned char* clear)
+    void pads_seat_core "regrasp::pads_seat"(const double* G, int K, const double* P, const double* N, int n_pts,
+                                             double x_lo, double x_hi, double half_z, double half_open,
+                                             double compliance, double cos_cone, unsigned char* seat)
+    void pad_contacts_core "regrasp::pad_contacts"(const double* G, int K, const double* P, int n_pts, double x_lo,
+                                                   double x_hi, double half_z, double band, double* out)
+
+
+cdef cnp.ndarray _finite_rows(object a, str name, tuple tail):
+    """A finite contiguous float64 array of shape (N,) + `tail`."""
+    cdef cnp.ndarray arr = np.ascontiguousarray(real_array(a, name), dtype=np.float64)
+    if arr.ndim != 1 + len(tail) or tuple(np.shape(arr)[1:]) != tail:
+        raise InvalidArgumentError(name, f"must have shape (N, {', '.join(str(t) for t in tail)})",
+                                   value=np.shape(arr))
+    if not np.all(np.isfinite(arr)):
+        raise InvalidArgumentError(name, "must be finite")
+    return arr
+
+
+def boxes_clear(points, hull, rotations, origins, centres, half_extents, cell_m, free):
+    """Clears `free` (K,) bool in place where a point (N, 3) lies strictly inside one of the
+    boxes (grasp frame: `centres`, `half_extents` (B, 3)) of candidate k (`rotations` (K, 3, 3),
+    columns the grasp axes, `origins` (K, 3)); `hull` (H, 3): a convex set's vertices holding
+    every point (H = 0: none); candidates already False are skipped."""
+    cdef cnp.ndarray P = _finite_rows(points, "points", (3,))
+    cdef cnp.ndarray V = _finite_rows(np.asarray(hull, dtype=np.float64).reshape(-1, 3), "hull", (3,))
+    cdef cnp.ndarray R = _finite_rows(rotations, "rotations", (3, 3))
+    cdef cnp.ndarray O = _finite_rows(origins, "origins", (3,))
+    cdef cnp.ndarray C = _finite_rows(centres, "centres", (3,))
+    cdef cnp.ndarray H = _finite_rows(half_extents, "half_extents", (3,))
+    if O.shape[0] != R.shape[0] or H.shape[0] != C.shape[0]:
+        raise InvalidArgumentError("origins", "needs one row per rotation (and half_extents one per centre)",
+                                   value=(O.shape[0], R.shape[0], H.shape[0], C.shape[0]))
+    if not (isinstance(free, np.ndarray) and free.dtype == np.bool_ and np.shape(free) == (R.shape[0],)
+            and free.flags.c_contiguous):
+        raise InvalidArgumentError("free", f"must be a contiguous bool array of shape ({R.shape[0]},)",
+                                   value=np.shape(free))
+    cdef cnp.ndarray F = free
+    cdef double cell = _real(cell_m, "cell_m", 0.0)
+    cdef int n_p = <int>P.shape[0], nh = <int>V.shape[0], K = <int>R.shape[0], nb = <int>C.shape[0]
+    with nogil:
+        boxes_clear_core(<double*>P.data, n_p, <double*>V.data, nh, <double*>R.data, <double*>O.data, K,
+                         <double*>C.data, <double*>H.data, nb, cell, <unsigned char*>F.data)
+    return F
+
+
+def pads_seat(poses, points, normals, x_lo, x_hi, half_z, half_open, compliance, cos_cone):
+    """(K,) bool: `regrasp.perception.antipodal.pads_seat`'s verdict for `poses` (K, 4, 4)
+    against surface `points` and `normals` (N, 3) in the same frame."""
+    cdef cnp.ndarray G = _finite_rows(poses, "poses", (4, 4))
+    cdef cnp.ndarray P = _finite_rows(points, "points", (3,))
+    cdef cnp.ndarray N = _finite_rows(normals, "normals", (3,))
+    if N.shape[0] != P.shape[0]:
+        raise InvalidArgumentError("normals", f"must have one row per point ({P.shape[0]})", value=N.shape[0])
+    cdef double a = _real(x_lo, "x_lo"), b = _real(x_hi, "x_hi"), hz = _real(half_z, "half_z", 0.0, None, False)
+    cdef double ho = _real(half_open, "half_open", 0.0, None, False)
+    cdef double comp = _real(compliance, "compliance", 0.0, None, False), cc = _real(cos_cone, "cos_cone")
+    cdef int K = <int>G.shape[0], n_p = <int>P.shape[0]
+    cdef cnp.ndarray out = np.ones(K, dtype=np.bool_)
+    with nogil:
+        pads_seat_core(<double*>G.data, K, <double*>P.data, <double*>N.data, n_p, a, b, hz, ho, comp, cc,
+                       <unsigned char*>out.data)
+    return out
+
+
+def pad_contacts(poses, points, x_lo, x_hi, half_z, band):
+    """(K, 3): `regrasp.grasps.pad_contact_points` for `poses` (K, 4, 4) on `points` (N, 3)."""
+    cdef cnp.ndarray G = _finite_rows(poses, "poses", (4, 4))
+    cdef cnp.ndarray P = _finite_rows(points, "points", (3,))
+    cdef double a = _real(x_lo, "x_lo"), b = _real(x_hi, "x_hi"), hz = _real(half_z, "half_z", 0.0, None, False)
+    cdef double bd = _real(band, "band", 0.0, None, False)
+    cdef int K = <int>G.shape[0], n_p = <int>P.shape[0]
+    cdef cnp.ndarray out = np.empty((K, 3), dtype=np.float64)
+    with nogil:
+        pad_contacts_core(<double*>G.data, K, <double*>P.data, n_p, a, b, hz, bd, <double*>out.data)
+    return out

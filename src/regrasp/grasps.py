@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _lazyprm
 from .errors import InvalidArgumentError
 from .geometry import Transform, finite_array, readonly_transform
 from .perception.predictors import Grasps, GripperGeometry
@@ -72,7 +73,7 @@ not a narrower part behind (a handle next to a hammer's head)."""
 
 
 def pad_contact_points(grasp_poses: np.ndarray, surface_object: np.ndarray, gripper: GripperGeometry | None = None,
-                       *, band_m: float = CONTACT_BAND_M, chunk: int = 128) -> np.ndarray:
+                       *, band_m: float = CONTACT_BAND_M) -> np.ndarray:
     """Where each grasp's pads press on the object: (K, 3) object frame (NaN: a pad touches nothing).
 
     `surface_object` (N, 3) are points of the object's surface in the object frame (for a
@@ -84,29 +85,15 @@ def pad_contact_points(grasp_poses: np.ndarray, surface_object: np.ndarray, grip
     fingers (so the tips clear the table), the pads press well away from the grasp origin.
     """
     geom = gripper or GripperGeometry()
-    poses = np.asarray(grasp_poses, dtype=float).reshape(-1, 4, 4)
+    poses = finite_array(np.asarray(grasp_poses, dtype=float).reshape(-1, 4, 4), "grasp_poses", (None, 4, 4))
     pts = finite_array(surface_object, "surface_object", (None, 3))
-    out = np.full((len(poses), 3), np.nan)
-    x_lo, x_hi = geom.finger_tip_x_m - geom.finger_length_m, geom.finger_tip_x_m
-    half_z = 0.5 * geom.finger_height_m
-    for k0 in range(0, len(poses), chunk):
-        P = poses[k0:k0 + chunk]
-        R = P[:, :3, :3]
-        # (k, N, 3) in the grasp frame: (p - t) R, as matmuls (einsum here has no BLAS path)
-        local = pts[None, :, :] @ R - (P[:, None, :3, 3] @ R)
-        inside = (local[..., 0] >= x_lo) & (local[..., 0] <= x_hi) & (np.abs(local[..., 2]) <= half_z)
-        centroids = []
-        for sign in (1.0, -1.0):
-            y = np.where(inside, sign * local[..., 1], -np.inf)
-            outer = y.max(axis=1, keepdims=True)
-            patch = inside & (y >= outer - band_m)
-            n = patch.sum(axis=1)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                centroids.append((patch[:, None, :].astype(float) @ local[..., [0, 2]])[:, 0, :] / n[:, None])
-        xz = 0.5 * (centroids[0] + centroids[1])  # NaN when either pad has no point
-        local_point = np.column_stack([xz[:, 0], np.zeros(len(xz)), xz[:, 1]])
-        out[k0:k0 + chunk] = np.einsum("kij,kj->ki", P[:, :3, :3], local_point) + P[:, :3, 3]
-    return out
+    if not (math.isfinite(band_m) and band_m >= 0):
+        raise InvalidArgumentError("band_m", "must be a non-negative length (m)", value=band_m)
+    if len(poses) == 0:
+        return np.zeros((0, 3))
+    # compiled: per grasp, one pass over the points (a (grasps x points) array in numpy)
+    return _lazyprm.pad_contacts(poses, pts, geom.finger_tip_x_m - geom.finger_length_m, geom.finger_tip_x_m,
+                                 0.5 * geom.finger_height_m, band_m)
 
 
 def contact_torques(grasp_poses: np.ndarray, contact_points_object: np.ndarray, com_object: np.ndarray,

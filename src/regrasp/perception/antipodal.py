@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
+from .. import _lazyprm
 from ..errors import InvalidArgumentError
 from ..geometry import finite_array
 from .clouds import Plane, PointCloud, estimate_normals, estimate_table_plane
@@ -279,10 +280,9 @@ class AntipodalGraspPredictor:
         """No point strictly inside a finger or the palm (fingers fully open), and no
         box lattice point (corners, edge and face midpoints, centre) inside `solid`.
 
-        Per box: candidates whose box is separated from `hull` (a convex set holding
-        all points) along one of the box's axes are clear. The rest test the points
-        nearest the box's centre, k at a time with k growing, until a point is inside
-        (hit) or every point within the box's circumscribed sphere was tested (clear).
+        Per candidate and box (compiled, `_lazyprm.boxes_clear`): a box separated from
+        `hull` (a convex set holding all points) along one of its axes is clear; else
+        every point in the grid cells the box overlaps is tested, up to the first inside.
         The lattice test catches a box wholly inside a solid, which holds no point.
         """
         k = len(cand.width)
@@ -290,35 +290,8 @@ class AntipodalGraspPredictor:
             return np.ones(k, dtype=bool)
         centres, half = self.gripper.boxes()
         free = np.ones(k, dtype=bool)
-        tree = cKDTree(points)
-        if hull is not None:
-            # hull extent along each grasp axis, relative to the origin: one GEMM for all
-            proj = (hull @ cand.rot.transpose(1, 0, 2).reshape(3, -1)).reshape(len(hull), k, 3)
-            shift = np.einsum("kj,kji->ki", cand.origin, cand.rot)
-            lo, hi = proj.min(axis=0) - shift, proj.max(axis=0) - shift
-        for b in range(len(centres)):
-            live = np.nonzero(free)[0]
-            if hull is not None and len(live):
-                apart = np.any((lo[live] - centres[b] >= half[b]) | (hi[live] - centres[b] <= -half[b]), axis=1)
-                live = live[~apart]
-            outer = float(np.linalg.norm(half[b]))
-            n_near = 16
-            while len(live):
-                n_near = min(n_near, len(points))
-                world_c = cand.origin[live] + cand.rot[live] @ centres[b]
-                d, idx = tree.query(world_c, k=n_near, distance_upper_bound=outer)
-                d, idx = d.reshape(len(live), n_near), idx.reshape(len(live), n_near)
-                valid = np.isfinite(d)
-                near = points[np.where(valid, idx, 0)]
-                local = np.matmul(near - world_c[:, None, :], cand.rot[live])
-                inside = valid & np.all(np.abs(local) < half[b], axis=2)
-                hit = inside.any(axis=1)
-                free[live[hit]] = False
-                unresolved = ~hit & valid[:, -1]
-                if n_near == len(points):
-                    break
-                live = live[unresolved]
-                n_near *= 4
+        _lazyprm.boxes_clear(points, np.zeros((0, 3)) if hull is None else hull, cand.rot, cand.origin, centres, half,
+                             _GRID_CELL_M, free)
         live = np.nonzero(free)[0]
         if solid is not None and len(live):
             grid = np.array([[a, b, c] for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)], dtype=float)
@@ -328,14 +301,17 @@ class AntipodalGraspPredictor:
         return free
 
 
+_GRID_CELL_M = 0.01
+"""Cell of the point grid the compiled box tests bucket points in (m): about a finger's size."""
+
+
 PAD_COMPLIANCE_M = 0.002
 """How far a squeezed pad conforms to the surface (m): points within this of the first one
 a rigid flat pad meets touch it too (rubber pads, and the completed cloud's few-mm grain)."""
 
 
 def pads_seat(grasp_poses: np.ndarray, surface_object: np.ndarray, normals_object: np.ndarray, friction: float,
-              gripper: GripperGeometry | None = None, *, compliance_m: float = PAD_COMPLIANCE_M,
-              chunk: int = 16) -> np.ndarray:
+              gripper: GripperGeometry | None = None, *, compliance_m: float = PAD_COMPLIANCE_M) -> np.ndarray:
     """Whether each grasp's flat pads squeeze the object without turning it, (K,) bool.
 
     A contact pair in both friction cones is antipodal for point fingers. The Fetch's
@@ -350,45 +326,18 @@ def pads_seat(grasp_poses: np.ndarray, surface_object: np.ndarray, normals_objec
     nothing is not judged here (True): `contact_torques` gives it no holding.
     """
     geom = gripper or GripperGeometry()
-    poses = np.asarray(grasp_poses, dtype=float).reshape(-1, 4, 4)
+    poses = finite_array(np.asarray(grasp_poses, dtype=float).reshape(-1, 4, 4), "grasp_poses", (None, 4, 4))
     pts = finite_array(surface_object, "surface_object", (None, 3))
     nrm = finite_array(normals_object, "normals_object", (len(pts), 3))
     if not (math.isfinite(friction) and friction > 0):
         raise InvalidArgumentError("friction", "must be a positive coefficient", value=friction)
-    cos_cone = math.cos(math.atan(friction))
-    out = np.ones(len(poses), dtype=bool)
-    x_lo, x_hi = geom.finger_tip_x_m - geom.finger_length_m, geom.finger_tip_x_m
-    half_z, half_open = 0.5 * geom.finger_height_m, 0.5 * geom.max_opening_m
-    reach = math.sqrt(max(abs(x_lo), abs(x_hi)) ** 2 + half_z ** 2 + half_open ** 2)  # farthest a footprint point lies
-    # chunks of nearby grasps see only the points near them
-    cells = np.floor(poses[:, :3, 3] / reach).astype(np.int64) if len(poses) else np.zeros((0, 3), dtype=np.int64)
-    order = np.lexsort(cells.T[::-1]) if len(poses) else np.zeros(0, dtype=np.int64)
-    for k0 in range(0, len(poses), chunk):
-        rows = order[k0:k0 + chunk]
-        P = poses[rows]
-        lo, hi = P[:, :3, 3].min(axis=0) - reach, P[:, :3, 3].max(axis=0) + reach
-        near = np.all((pts >= lo) & (pts <= hi), axis=1)
-        if not near.any():
-            continue
-        local = np.matmul(pts[near][None, :, :] - P[:, None, :3, 3], P[:, :3, :3])   # (k, n, 3) grasp frame
-        inside = ((local[..., 0] >= x_lo) & (local[..., 0] <= x_hi) & (np.abs(local[..., 2]) <= half_z)
-                  & (np.abs(local[..., 1]) <= half_open))
-        contact, normal = [], []
-        for sign in (1.0, -1.0):
-            y = np.where(inside, sign * local[..., 1], -np.inf)
-            touch = (inside & (y >= y.max(axis=1, keepdims=True) - compliance_m)).astype(float)
-            n = touch.sum(axis=1)[:, None]
-            mean_n = np.einsum("kji,kj->ki", P[:, :3, :3], touch @ nrm[near])  # grasp frame
-            with np.errstate(invalid="ignore", divide="ignore"):
-                contact.append(np.matmul(touch[:, None, :], local)[:, 0, :] / n)
-                normal.append(mean_n / np.linalg.norm(mean_n, axis=1, keepdims=True))
-        line = contact[0] - contact[1]                      # from the −y pad's contact to the +y pad's
-        with np.errstate(invalid="ignore", divide="ignore"):
-            u = line / np.linalg.norm(line, axis=1, keepdims=True)
-            held = (np.einsum("kj,kj->k", u, normal[0]) >= cos_cone) & (-np.einsum("kj,kj->k", u, normal[1]) >= cos_cone)
-        judged = np.isfinite(u).all(axis=1) & np.isfinite(normal[0]).all(axis=1) & np.isfinite(normal[1]).all(axis=1)
-        out[rows] = np.where(judged, held, True)
-    return out
+    if not (math.isfinite(compliance_m) and compliance_m >= 0):
+        raise InvalidArgumentError("compliance_m", "must be a non-negative length (m)", value=compliance_m)
+    if len(poses) == 0:
+        return np.ones(0, dtype=bool)
+    return _lazyprm.pads_seat(poses, pts, nrm, geom.finger_tip_x_m - geom.finger_length_m, geom.finger_tip_x_m,
+                              0.5 * geom.finger_height_m, 0.5 * geom.max_opening_m, compliance_m,
+                              math.cos(math.atan(friction)))
 
 
 def _empty_candidates() -> _Candidates:
