@@ -1052,6 +1052,9 @@ cdef extern from "_core/pads.hpp" namespace "regrasp" nogil:
     void pads_seat_core "regrasp::pads_seat"(const double* G, int K, const double* P, const double* N, int n_pts,
                                              double x_lo, double x_hi, double half_z, double half_open,
                                              double compliance, double cos_cone, unsigned char* seat)
+    void lattice_clear_core "regrasp::lattice_clear"(const double* R, const double* O, int K, const double* L, int nl,
+                                                     const double* F, double cx, double cy, const double* heights,
+                                                     int nx, int ny, unsigned char* clear)
     void pad_contacts_core "regrasp::pad_contacts"(const double* G, int K, const double* P, int n_pts, double x_lo,
                                                    double x_hi, double half_z, double band, double* out)
 
@@ -1065,6 +1068,13 @@ cdef cnp.ndarray _finite_rows(object a, str name, tuple tail):
     if not np.all(np.isfinite(arr)):
         raise InvalidArgumentError(name, "must be finite")
     return arr
+
+
+cdef cnp.ndarray _free_mask(object free, Py_ssize_t k):
+    if not (isinstance(free, np.ndarray) and free.dtype == np.bool_ and np.shape(free) == (k,)
+            and free.flags.c_contiguous):
+        raise InvalidArgumentError("free", f"must be a contiguous bool array of shape ({k},)", value=np.shape(free))
+    return free
 
 
 def boxes_clear(points, hull, rotations, origins, centres, half_extents, cell_m, free):
@@ -1081,16 +1091,37 @@ def boxes_clear(points, hull, rotations, origins, centres, half_extents, cell_m,
     if O.shape[0] != R.shape[0] or H.shape[0] != C.shape[0]:
         raise InvalidArgumentError("origins", "needs one row per rotation (and half_extents one per centre)",
                                    value=(O.shape[0], R.shape[0], H.shape[0], C.shape[0]))
-    if not (isinstance(free, np.ndarray) and free.dtype == np.bool_ and np.shape(free) == (R.shape[0],)
-            and free.flags.c_contiguous):
-        raise InvalidArgumentError("free", f"must be a contiguous bool array of shape ({R.shape[0]},)",
-                                   value=np.shape(free))
-    cdef cnp.ndarray F = free
+    cdef cnp.ndarray F = _free_mask(free, R.shape[0])
     cdef double cell = _real(cell_m, "cell_m", 0.0)
     cdef int n_p = <int>P.shape[0], nh = <int>V.shape[0], K = <int>R.shape[0], nb = <int>C.shape[0]
     with nogil:
         boxes_clear_core(<double*>P.data, n_p, <double*>V.data, nh, <double*>R.data, <double*>O.data, K,
                          <double*>C.data, <double*>H.data, nb, cell, <unsigned char*>F.data)
+    return F
+
+
+def lattice_clear(rotations, origins, lattice, frame, cell_m, heights, free):
+    """Clears `free` (K,) bool in place where a grasp-frame `lattice` point (L, 3) of candidate
+    k (`rotations` (K, 3, 3), `origins` (K, 3)) lies inside the completed shape of grid `frame`
+    (4, 4), cells `cell_m` (2,) and `heights` (nx, ny) (`CompletedShape.contains`)."""
+    cdef cnp.ndarray R = _finite_rows(rotations, "rotations", (3, 3))
+    cdef cnp.ndarray O = _finite_rows(origins, "origins", (3,))
+    cdef cnp.ndarray L = _finite_rows(lattice, "lattice", (3,))
+    cdef cnp.ndarray M = _matrix(frame, "frame")
+    cdef cnp.ndarray Hm = np.ascontiguousarray(real_array(heights, "heights"), dtype=np.float64)
+    if Hm.ndim != 2 or not np.all(np.isfinite(Hm)):
+        raise InvalidArgumentError("heights", "must be a finite (nx, ny) array", value=np.shape(Hm))
+    cells = np.asarray(real_array(cell_m, "cell_m"), dtype=np.float64).ravel()
+    if cells.shape[0] != 2:
+        raise InvalidArgumentError("cell_m", "must hold two cell sizes (m)", value=np.shape(cells))
+    cdef double cx = _real(cells[0], "cell_m[0]", 0.0), cy = _real(cells[1], "cell_m[1]", 0.0)
+    if O.shape[0] != R.shape[0]:
+        raise InvalidArgumentError("origins", "needs one row per rotation", value=(O.shape[0], R.shape[0]))
+    cdef cnp.ndarray F = _free_mask(free, R.shape[0])
+    cdef int K = <int>R.shape[0], nl = <int>L.shape[0], nx = <int>Hm.shape[0], ny = <int>Hm.shape[1]
+    with nogil:
+        lattice_clear_core(<double*>R.data, <double*>O.data, K, <double*>L.data, nl, <double*>M.data, cx, cy,
+                           <double*>Hm.data, nx, ny, <unsigned char*>F.data)
     return F
 
 

@@ -63,41 +63,48 @@ struct PointGrid {
   }
   int index(int i, int j, int k) const { return (i * n[1] + j) * n[2] + k; }
 
-  // Calls f(point index) for the points of every cell overlapping [a, b] until f returns true;
-  // returns whether it did.
+  // Calls f(point index) for the points of every cell that overlaps the box (grasp frame:
+  // centre c, half-extents h; rotation R row-major, columns the axes; origin o) until f returns
+  // true; returns whether it did. A cell is skipped only when it lies wholly outside the box's
+  // slab along one of the box's axes (every point lies within its own cell's cube).
   template <class F>
-  bool any_in(const double* a, const double* b, F&& f) const {
+  bool any_in_box(const double* R, const double* o, const double* c, const double* h, double pad, F&& f) const {
+    double wc[3], a[3], b[3];
+    for (int i = 0; i < 3; ++i) {
+      double reach = pad;
+      wc[i] = o[i];
+      for (int j = 0; j < 3; ++j) {
+        wc[i] += R[3 * i + j] * c[j];
+        reach += std::abs(R[3 * i + j]) * h[j];
+      }
+      a[i] = wc[i] - reach;
+      b[i] = wc[i] + reach;
+    }
     int c0[3], c1[3];
     for (int d = 0; d < 3; ++d) {
       if (b[d] < lo[d] || a[d] > lo[d] + n[d] * cell) return false;
       c0[d] = coord(a[d], d);
       c1[d] = coord(b[d], d);
     }
+    double spread[3];  // a cell's half-width along each box axis
+    for (int j = 0; j < 3; ++j)
+      spread[j] = 0.5 * cell * (std::abs(R[j]) + std::abs(R[3 + j]) + std::abs(R[6 + j])) + pad;
     for (int i = c0[0]; i <= c1[0]; ++i)
       for (int j = c0[1]; j <= c1[1]; ++j)
         for (int k = c0[2]; k <= c1[2]; ++k) {
-          const int c = index(i, j, k);
-          for (int s = start[c]; s < start[c + 1]; ++s)
+          const double d0 = lo[0] + (i + 0.5) * cell - wc[0], d1 = lo[1] + (j + 0.5) * cell - wc[1],
+                       d2 = lo[2] + (k + 0.5) * cell - wc[2];
+          bool out = false;
+          for (int ax = 0; ax < 3 && !out; ++ax)
+            out = std::abs(d0 * R[ax] + d1 * R[3 + ax] + d2 * R[6 + ax]) > h[ax] + spread[ax];
+          if (out) continue;
+          const int cc = index(i, j, k);
+          for (int s = start[cc]; s < start[cc + 1]; ++s)
             if (f(order[s])) return true;
         }
     return false;
   }
 };
-
-// The world axis-aligned bounds of a grasp-frame box (centre c, half-extents h) under rotation
-// R (row-major, columns = axes) and origin o, grown by `pad`.
-inline void box_bounds(const double* R, const double* o, const double* c, const double* h, double pad, double* lo,
-                       double* hi) {
-  for (int i = 0; i < 3; ++i) {
-    double centre = o[i], reach = pad;
-    for (int j = 0; j < 3; ++j) {
-      centre += R[3 * i + j] * c[j];
-      reach += std::abs(R[3 * i + j]) * h[j];
-    }
-    lo[i] = centre - reach;
-    hi[i] = centre + reach;
-  }
-}
 
 // `AntipodalGraspPredictor._clear_of_points` without the solid's lattice test: free[k] stays 1
 // when no point lies strictly inside any of the nb boxes (grasp frame: centres C, half-extents
@@ -112,7 +119,7 @@ inline void boxes_clear(const double* P, int np, const double* hull, int nh, con
     if (!free[k]) continue;
     const double* r = R + 9 * k;
     const double* o = O + 3 * k;
-    double hlo[3], hhi[3];
+    double hlo[3] = {0, 0, 0}, hhi[3] = {0, 0, 0};
     if (nh > 0) {  // the hull's extent along each grasp axis, relative to the origin
       double shift[3];
       for (int j = 0; j < 3; ++j) {
@@ -141,9 +148,7 @@ inline void boxes_clear(const double* P, int np, const double* hull, int nh, con
       }
       double wc[3];  // the box centre in the world
       for (int i = 0; i < 3; ++i) wc[i] = o[i] + r[3 * i] * c[0] + r[3 * i + 1] * c[1] + r[3 * i + 2] * c[2];
-      double lo[3], hi[3];
-      box_bounds(r, o, c, h, 0.0, lo, hi);
-      const bool hit = grid.any_in(lo, hi, [&](int i) {
+      const bool hit = grid.any_in_box(r, o, c, h, 1e-9, [&](int i) {
         const double d0 = P[3 * i] - wc[0], d1 = P[3 * i + 1] - wc[1], d2 = P[3 * i + 2] - wc[2];
         for (int j = 0; j < 3; ++j)
           if (!(std::abs(d0 * r[j] + d1 * r[3 + j] + d2 * r[6 + j]) < h[j])) return false;
@@ -159,9 +164,7 @@ inline void boxes_clear(const double* P, int np, const double* hull, int nh, con
 // Footprint: x in [x_lo, x_hi], |y| <= half_open, |z| <= half_z (grasp frame, inclusive).
 inline void pads_seat(const double* G, int K, const double* P, const double* N, int np, double x_lo, double x_hi,
                       double half_z, double half_open, double compliance, double cos_cone, std::uint8_t* seat) {
-  const double reach = std::sqrt(std::max(std::abs(x_lo), std::abs(x_hi)) * std::max(std::abs(x_lo), std::abs(x_hi)) +
-                                 half_z * half_z + half_open * half_open);
-  PointGrid grid(P, np, 0.5 * reach);
+  PointGrid grid(P, np, 0.01);
   std::vector<int> idx;
   std::vector<double> loc;
   for (int k = 0; k < K; ++k) {
@@ -170,11 +173,9 @@ inline void pads_seat(const double* G, int K, const double* P, const double* N, 
     const double o[3] = {g[3], g[7], g[11]};
     const double c[3] = {0.5 * (x_lo + x_hi), 0.0, 0.0};
     const double h[3] = {0.5 * (x_hi - x_lo), half_open, half_z};
-    double lo[3], hi[3];
-    box_bounds(r, o, c, h, 1e-9, lo, hi);
     idx.clear();
     loc.clear();
-    grid.any_in(lo, hi, [&](int i) {
+    grid.any_in_box(r, o, c, h, 1e-9, [&](int i) {
       const double d0 = P[3 * i] - o[0], d1 = P[3 * i + 1] - o[1], d2 = P[3 * i + 2] - o[2];
       const double x = d0 * r[0] + d1 * r[3] + d2 * r[6];
       const double y = d0 * r[1] + d1 * r[4] + d2 * r[7];
@@ -281,6 +282,33 @@ inline void pad_contacts(const double* G, int K, const double* P, int np, double
     }
     const double xz[2] = {0.5 * (cx[0] + cx[1]), 0.5 * (cz[0] + cz[1])};
     for (int i = 0; i < 3; ++i) out[3 * k + i] = r[3 * i] * xz[0] + r[3 * i + 2] * xz[1] + o[i];
+  }
+}
+
+// The lattice half of `_clear_of_points`: free[k] is cleared when one of the nl grasp-frame
+// points L (nl,3) of candidate k (rotation R[k], origin O[k]) lies inside a completed shape
+// (`CompletedShape.contains`: grid frame F (4,4) row-major, cells cx x cy, heights (nx, ny)).
+inline void lattice_clear(const double* R, const double* O, int K, const double* L, int nl, const double* F, double cx,
+                          double cy, const double* heights, int nx, int ny, std::uint8_t* free) {
+  for (int k = 0; k < K; ++k) {
+    if (!free[k]) continue;
+    const double* r = R + 9 * k;
+    const double* o = O + 3 * k;
+    for (int l = 0; l < nl; ++l) {
+      const double* p = L + 3 * l;
+      double w[3];
+      for (int i = 0; i < 3; ++i) w[i] = o[i] + (p[0] * r[3 * i] + p[1] * r[3 * i + 1] + p[2] * r[3 * i + 2]);
+      const double d0 = w[0] - F[3], d1 = w[1] - F[7], d2 = w[2] - F[11];
+      const double x = d0 * F[0] + d1 * F[4] + d2 * F[8];
+      const double y = d0 * F[1] + d1 * F[5] + d2 * F[9];
+      const double z = d0 * F[2] + d1 * F[6] + d2 * F[10];
+      const double fi = std::floor(x / cx), fj = std::floor(y / cy);
+      if (!(fi >= 0 && fi < nx && fj >= 0 && fj < ny && z >= 0)) continue;
+      if (z < heights[static_cast<long>(fi) * ny + static_cast<long>(fj)]) {
+        free[k] = 0;
+        break;
+      }
+    }
   }
 }
 

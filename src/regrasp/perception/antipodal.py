@@ -292,12 +292,10 @@ class AntipodalGraspPredictor:
         free = np.ones(k, dtype=bool)
         _lazyprm.boxes_clear(points, np.zeros((0, 3)) if hull is None else hull, cand.rot, cand.origin, centres, half,
                              _GRID_CELL_M, free)
-        live = np.nonzero(free)[0]
-        if solid is not None and len(live):
+        if solid is not None and free.any():
             grid = np.array([[a, b, c] for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)], dtype=float)
             lattice = (centres[:, None, :] + grid[None, :, :] * half[:, None, :]).reshape(-1, 3)
-            world = cand.origin[live, None, :] + np.matmul(lattice[None, :, :], cand.rot[live].transpose(0, 2, 1))
-            free[live] = ~solid.contains(world.reshape(-1, 3)).reshape(len(live), -1).any(axis=1)
+            _lazyprm.lattice_clear(cand.rot, cand.origin, lattice, solid.frame, solid.cell_m, solid.heights_m, free)
         return free
 
 
