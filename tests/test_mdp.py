@@ -292,3 +292,53 @@ def test_settings_are_frozen_and_keyword_only():
         MdpSettings(0.9)
     with pytest.raises(InvalidArgumentError):
         SlideShaping(penalty_per_slide=-1.0)
+
+
+# ------------------------------------------------------------------ the run's deadline
+
+class _CancelAfter:
+    """A shaping that ends `deadline` at its `calls`-th call (a build that outlives the run's budget)."""
+
+    def __init__(self, deadline, calls: int) -> None:
+        self.deadline, self.calls, self.seen = deadline, calls, 0
+
+    def __call__(self, action, intersections) -> float:
+        self.seen += 1
+        if self.seen == self.calls:
+            self.deadline.cancel()
+        return -0.1
+
+
+def test_the_build_stops_at_its_deadline_during_the_shaping():
+    from regrasp.deadline import Deadline, DeadlineExceeded
+    from regrasp.task import mdp as mdp_module
+
+    inter = random_intersections(40, 60, seed=5, reach=0.9)
+    full = build_mdp(inter, q_init(), NO_SHAPING)
+    assert full.n_actions > 2 * mdp_module.DEADLINE_STRIDE  # the build passes several checks
+    deadline = Deadline()
+    shaping = _CancelAfter(deadline, 10)
+    with pytest.raises(DeadlineExceeded, match="building the task MDP"):
+        build_mdp(inter, q_init(), MdpSettings(shaping=shaping), deadline=deadline)
+    assert shaping.seen <= 10 + mdp_module.DEADLINE_STRIDE  # stopped at the next check, not at the end
+
+
+def test_a_spent_deadline_builds_nothing_and_the_planners_pass_it_on():
+    from regrasp.deadline import Deadline, DeadlineExceeded
+    from regrasp.task import make_task_planner
+
+    spent = Deadline()
+    spent.cancel()
+    with pytest.raises(DeadlineExceeded, match="building the task MDP"):
+        build_mdp(tiny_set(), q_init(), NO_SHAPING, deadline=spent)
+    for planner in ("mdp", "mtg"):
+        with pytest.raises(DeadlineExceeded, match="building the task MDP"):
+            make_task_planner(tiny_set(), q_init(), planner=planner, deadline=spent)
+    # an open deadline changes nothing
+    assert build_mdp(tiny_set(), q_init(), NO_SHAPING, deadline=Deadline()).n_actions == \
+        build_mdp(tiny_set(), q_init(), NO_SHAPING).n_actions
+
+
+def test_the_deadline_must_be_a_deadline():
+    with pytest.raises(InvalidArgumentError, match="deadline"):
+        build_mdp(tiny_set(), q_init(), NO_SHAPING, deadline=5.0)

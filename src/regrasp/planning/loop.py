@@ -282,9 +282,13 @@ class Run:
         kind = "mtg" if self.settings.planner == "mtg" else "mdp"
         mdp_settings = self.settings.mdp or MdpSettings(shaping=CombinedShaping(
             (SlideShaping(penalty_per_rad=0.5), LiftTorqueShaping(max_holding_torque=self.scene.gripper.max_holding_torque))))
-        with self.clock("task_planning"):
-            task = make_task_planner(inter, self.scene.q_init, planner=kind, mdp_settings=mdp_settings)
-            first = task.next_sequence()
+        try:
+            with self.clock("task_planning"):
+                task = make_task_planner(inter, self.scene.q_init, planner=kind, mdp_settings=mdp_settings,
+                                         deadline=self.deadline)
+                first = task.next_sequence()
+        except DeadlineExceeded:  # the search loop sees the deadline and reports the open work
+            return
         self.stats["mdp"] = {"states": task.mdp.n_states, "actions": task.mdp.n_actions}
         if not first.solved and not first.actions:
             # structural, before any motion was tried: over complete samples, a proof

@@ -51,6 +51,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order
 
+from ..deadline import Deadline
 from ..errors import InvalidArgumentError
 from ..foliation.records import GraspAtPlacement, IntersectionSet
 from ..foliation.manifolds import ActionKind, Foliation, Manifold
@@ -424,14 +425,25 @@ def _check_intersections(inter: IntersectionSet) -> tuple[int, int, np.ndarray]:
     return n_p, n_g, hq
 
 
+DEADLINE_STRIDE = 2048
+"""`build_mdp` looks at its deadline once per this many states or actions made."""
+
+
 def build_mdp(intersections: IntersectionSet, q_init: Sequence[float] | np.ndarray,
-              settings: MdpSettings | None = None) -> TaskMdp:
+              settings: MdpSettings | None = None, *, deadline: Deadline | None = None) -> TaskMdp:
     """The task MDP of an intersection set, starting at `q_init` (see the module docstring).
 
     Ids are independent of the order of `intersections.items` (items are sorted by
     placement, then grasp), so the same set always gives the same MDP.
+    `deadline`: a big set makes tens of thousands of actions (and as many shaping
+    calls); the build raises `DeadlineExceeded` at the first check past it.
     """
     settings = settings if settings is not None else MdpSettings()
+    if deadline is not None and not isinstance(deadline, Deadline):
+        raise InvalidArgumentError("deadline", "must be a regrasp.Deadline", value=type(deadline).__name__)
+    deadline = deadline if deadline is not None else Deadline()
+    stage = "building the task MDP"
+    deadline.check(stage)
     n_p, n_g, hq = _check_intersections(intersections)
     q0 = _vector("q_init", q_init, None)
     nq = q0.size
@@ -448,6 +460,8 @@ def build_mdp(intersections: IntersectionSet, q_init: Sequence[float] | np.ndarr
     def add(kind: StateKind, it: GraspAtPlacement, q: object, manifolds: tuple[Manifold, ...],
             target: bool = False) -> None:
         sid = len(states)
+        if sid % DEADLINE_STRIDE == 0:
+            deadline.check(f"{stage} ({sid} states)")
         name = f"{kind.value}({it.grasp_id}, {it.placement_id}).q"
         states.append(State(id=sid, kind=kind, grasp_id=it.grasp_id, placement_id=it.placement_id,
                             q=_vector(name, q, nq), manifolds=manifolds, is_target=target))
@@ -470,6 +484,8 @@ def build_mdp(intersections: IntersectionSet, q_init: Sequence[float] | np.ndarr
 
     def act(kind: ActionKind, start: int, goal: int, manifolds: tuple[Manifold, ...], g: int, pf: int,
             pt: int) -> None:
+        if len(actions) % DEADLINE_STRIDE == 0:
+            deadline.check(f"{stage} ({len(actions)} actions)")
         actions.append(Action(len(actions), kind, start, goal, manifolds, g, pf, pt,
                               p_in if kind in _INSIDE else p_between))
 
@@ -514,6 +530,8 @@ def build_mdp(intersections: IntersectionSet, q_init: Sequence[float] | np.ndarr
     shaping = np.zeros(len(actions))
     if settings.shaping is not None:
         for a in actions:
+            if a.id % DEADLINE_STRIDE == 0:
+                deadline.check(f"{stage} (shaping, {a.id} of {len(actions)} actions)")
             extra = settings.shaping(a, intersections)
             if isinstance(extra, bool) or not isinstance(extra, (int, float, np.floating)) or not math.isfinite(extra):
                 raise InvalidArgumentError("shaping", f"must return a finite number (action {a.id}, {a.kind.value})",

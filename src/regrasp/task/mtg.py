@@ -28,6 +28,7 @@ from enum import StrEnum
 import networkx as nx
 import numpy as np
 
+from ..deadline import Deadline
 from ..errors import InvalidArgumentError
 from ..foliation.records import IntersectionSet
 from .elements import Action
@@ -86,9 +87,9 @@ class MtgPlanner:
     name = "mtg"
 
     def __init__(self, intersections: IntersectionSet, q_init: np.ndarray, *, settings: MtgSettings | None = None,
-                 mdp_settings: MdpSettings | None = None) -> None:
+                 mdp_settings: MdpSettings | None = None, deadline: Deadline | None = None) -> None:
         self._settings = settings if settings is not None else MtgSettings()
-        self._mdp = build_mdp(intersections, q_init, mdp_settings)
+        self._mdp = build_mdp(intersections, q_init, mdp_settings, deadline=deadline)
         s = self._settings
         inside = np.array([a.inside for a in self._mdp.actions], dtype=bool)
         w = np.where(inside, s.inside_weight, s.between_weight).astype(float)

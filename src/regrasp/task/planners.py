@@ -13,6 +13,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from ..deadline import Deadline
 from ..errors import InvalidArgumentError
 from ..foliation.records import IntersectionSet
 from .elements import Action
@@ -54,11 +55,12 @@ def make_task_planner(intersections: IntersectionSet, q_init: np.ndarray, *, pla
                       mdp_settings: MdpSettings | None = None,
                       value_iteration_settings: ValueIterationSettings | None = None,
                       similarity: SimilarityRule | None = None, mtg: MtgSettings | None = None,
-                      fallback: bool | None = None) -> SequencePlanner:
+                      fallback: bool | None = None, deadline: Deadline | None = None) -> SequencePlanner:
     """A task planner by name: ``"mdp"`` (the paper's) or ``"mtg"`` (Kingston et al.'s baseline).
 
     Settings that do not apply to the chosen planner are refused, not ignored.
     fallback: the MDP planner's loop fallback (default True; see `TaskPlanner`).
+    deadline: the MDP build stops at it (`DeadlineExceeded`).
     """
     try:
         kind = PlannerKind(planner)
@@ -70,7 +72,7 @@ def make_task_planner(intersections: IntersectionSet, q_init: np.ndarray, *, pla
             raise InvalidArgumentError("mtg", "applies only to planner='mtg'")
         return TaskPlanner(intersections, q_init, mdp_settings=mdp_settings,
                            value_iteration_settings=value_iteration_settings, similarity=similarity,
-                           fallback=True if fallback is None else fallback)
+                           fallback=True if fallback is None else fallback, deadline=deadline)
     if value_iteration_settings is not None or similarity is not None or fallback is not None:
         raise InvalidArgumentError("value_iteration_settings/similarity/fallback", "apply only to planner='mdp'")
-    return MtgPlanner(intersections, q_init, settings=mtg, mdp_settings=mdp_settings)
+    return MtgPlanner(intersections, q_init, settings=mtg, mdp_settings=mdp_settings, deadline=deadline)

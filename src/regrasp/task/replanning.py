@@ -28,6 +28,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from ..deadline import Deadline
 from ..errors import InvalidArgumentError
 from ..foliation.records import IntersectionSet
 from ..geometry import yaw_of
@@ -180,9 +181,10 @@ class TaskPlanner:
 
     def __init__(self, intersections: IntersectionSet, q_init: np.ndarray, *, mdp_settings: MdpSettings | None = None,
                  value_iteration_settings: ValueIterationSettings | None = None,
-                 similarity: SimilarityRule | None = None, fallback: bool = True) -> None:
+                 similarity: SimilarityRule | None = None, fallback: bool = True,
+                 deadline: Deadline | None = None) -> None:
         self._fallback = bool(fallback)
-        self._mdp = build_mdp(intersections, q_init, mdp_settings)
+        self._mdp = build_mdp(intersections, q_init, mdp_settings, deadline=deadline)
         self._vi = value_iteration_settings if value_iteration_settings is not None else ValueIterationSettings()
         self._similarity = similarity if similarity is not None else SimilarityRule()
         self._result: ValueResult | None = None
