@@ -45,7 +45,7 @@ import numpy as np
 from ..collision import CollisionChecker, Situation
 from ..deadline import Deadline
 from ..errors import InvalidArgumentError, KinematicsError
-from ..geometry import Transform, check_transform, real_array, yaw_of
+from ..geometry import RIGID_TOL, Transform, check_transform, real_array, yaw_of
 from ..perception.predictors import flipped_poses
 from ..kinematics import IkSettings, cartesian_path, solve_ik, translation
 from ..scene import Scene
@@ -173,6 +173,10 @@ class _PairSolver:
         self.raise_ = translation(0.0, 0.0, s.lift_height_m)
         self.hand = HandCheck(self.robot, self.data, scene.table, scene.obstacles, self.parts)
         self.max_opening = self.robot.gripper.max_opening_m if self.robot.gripper else math.inf
+        # What the checkers hold now: a pair's approach and lift (and the next pair at the
+        # same placement, or with the same grasp) set them to the same poses again.
+        self._placed: bytes | None = None
+        self._held: bytes | None = None
 
     def _clone(self, situation: Situation) -> CollisionChecker:
         checker = self.free.clone()
@@ -183,8 +187,12 @@ class _PairSolver:
 
     def place(self, pose: Transform) -> None:
         """The object rests at `pose` for the following pairs."""
+        key = np.ascontiguousarray(pose, dtype=float).tobytes()
+        if key == self._placed:
+            return
         self.free.place_object(pose)
         self.grasping.place_object(pose)
+        self._placed = key
 
     # ---- the three steps
     def _accept(self, q: np.ndarray) -> bool:
@@ -227,10 +235,14 @@ class _PairSolver:
 
     def _hold_on_table(self, grasp: np.ndarray) -> None:
         """Set the holding checkers for `grasp`: object attached, fingers closed on it."""
+        key = np.ascontiguousarray(grasp, dtype=float).tobytes()
+        if key == self._held:
+            return
         opening = min(object_width_along(self.parts, grasp), self.max_opening)
         for checker in (self.on_table, self.lifted):
             checker.attach_object(grasp)
             checker.set_gripper_opening(opening)
+        self._held = key
 
     def _closes_clear(self, q: np.ndarray, grasp: np.ndarray) -> bool:
         """Whether the fingers, closed on the object, are clear of the scene at `q`: an
@@ -323,7 +335,10 @@ def _check_inputs(scene: Scene, grasps: np.ndarray, high_quality: np.ndarray, to
         g = g.reshape(0, 4, 4)
     if g.ndim != 3 or g.shape[1:] != (4, 4):
         raise InvalidArgumentError("grasps", "must be object-frame poses of shape (K, 4, 4)", value=g.shape)
-    g = np.array([check_transform(gk, f"grasps[{k}]") for k, gk in enumerate(g)]).reshape(-1, 4, 4)
+    if not _plainly_rigid(g):  # the per-pose check names the first bad one
+        g = np.array([check_transform(gk, f"grasps[{k}]") for k, gk in enumerate(g)]).reshape(-1, 4, 4)
+    else:
+        g = np.array(g, dtype=np.float64)
     k = len(g)
     hq = np.asarray(high_quality)
     if hq.shape != (k,) or hq.dtype != bool:
@@ -337,6 +352,17 @@ def _check_inputs(scene: Scene, grasps: np.ndarray, high_quality: np.ndarray, to
     for p in poses:
         p.setflags(write=False)
     return g, hq, tau, poses
+
+
+def _plainly_rigid(poses: np.ndarray) -> bool:
+    """Whether every pose (K,4,4) passes `check_transform` with room to spare (one batched
+    test for a thousand grasps; a pose near the tolerance goes through the exact check)."""
+    if not np.all(np.isfinite(poses)):
+        return False
+    rot = poses[:, :3, :3]
+    err = np.abs(np.matmul(rot.transpose(0, 2, 1), rot) - np.eye(3)).max(initial=0.0)
+    bottom = np.abs(poses[:, 3] - (0.0, 0.0, 0.0, 1.0)).max(initial=0.0)
+    return bool(err <= 0.5 * RIGID_TOL and bottom <= 0.5 * RIGID_TOL and np.all(np.linalg.det(rot) > 0))
 
 
 def _placement_distance(a: np.ndarray, b: np.ndarray) -> float:

@@ -225,7 +225,9 @@ def render(mesh: SceneMesh, camera_pose: Transform, rng: np.random.Generator, *,
     if not isinstance(rng, np.random.Generator):
         raise InvalidArgumentError("rng", "must be a numpy.random.Generator", value=type(rng).__name__)
     dirs_cam = camera.ray_directions()
-    dirs = dirs_cam @ cam[:3, :3].T
+    # (H*W, 3) by (3, 3) as an einsum: numpy hands the matmul to a threaded BLAS whose
+    # start-up on a busy 2-core machine cost 15x the arithmetic (0.15 s per image)
+    dirs = np.einsum("ij,kj->ik", dirs_cam, cam[:3, :3])
     unit = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
     tri_all, dist_all = cast_first(mesh.mesh, cam[:3, 3], unit)
     n_px = camera.width_px * camera.height_px

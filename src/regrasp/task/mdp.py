@@ -56,7 +56,7 @@ from ..errors import InvalidArgumentError
 from ..foliation.records import GraspAtPlacement, IntersectionSet
 from ..foliation.manifolds import ActionKind, Foliation, Manifold
 from .elements import KIND_CODES, Action, State, StateKind
-from .shaping import RewardShaping, SlideShaping
+from .shaping import RewardShaping, SlideShaping, checked_shaping
 
 log = logging.getLogger(__name__)
 
@@ -528,15 +528,18 @@ def build_mdp(intersections: IntersectionSet, q_init: Sequence[float] | np.ndarr
     is_target = np.array([s.is_target for s in states], dtype=bool)
     dst = np.fromiter((a.goal for a in actions), dtype=np.int64, count=len(actions))
     shaping = np.zeros(len(actions))
-    if settings.shaping is not None:
+    batch = getattr(settings.shaping, "batch", None)
+    if settings.shaping is not None and callable(batch):
+        deadline.check(f"{stage} (shaping {len(actions)} actions)")
+        shaping = np.asarray(batch(actions, intersections), dtype=float)
+        if shaping.shape != (len(actions),) or not np.all(np.isfinite(shaping)):
+            raise InvalidArgumentError("shaping", f"batch must return {len(actions)} finite numbers",
+                                       value=shaping.shape)
+    elif settings.shaping is not None:
         for a in actions:
             if a.id % DEADLINE_STRIDE == 0:
                 deadline.check(f"{stage} (shaping, {a.id} of {len(actions)} actions)")
-            extra = settings.shaping(a, intersections)
-            if isinstance(extra, bool) or not isinstance(extra, (int, float, np.floating)) or not math.isfinite(extra):
-                raise InvalidArgumentError("shaping", f"must return a finite number (action {a.id}, {a.kind.value})",
-                                           value=extra)
-            shaping[a.id] = float(extra)
+            shaping[a.id] = checked_shaping(settings.shaping(a, intersections), a)
     rewards = np.where(is_target[dst], settings.target_reward, settings.step_reward) + shaping
     if settings.shaping is not None:
         if settings.gamma == 1.0 and np.any(rewards[~is_target[dst]] >= 0):

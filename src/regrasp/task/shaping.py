@@ -2,13 +2,16 @@
 
 A shaping is any callable ``(action, intersections) -> float`` evaluated once per action
 when the MDP is built; its value is added to the action's success reward (negative
-values discourage the action). The MTG baseline reads the same values as extra edge
+values discourage the action). A shaping may also offer ``batch(actions, intersections)``,
+the same values for all actions at once (the built-in ones do: a big level has tens of
+thousands of actions but few distinct placement pairs). The MTG baseline reads the same values as extra edge
 cost, so one preference steers both planners.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -20,7 +23,15 @@ from ..geometry import wrap_angle, yaw_of
 from ..foliation.manifolds import ActionKind
 from .elements import Action
 
-__all__ = ["CombinedShaping", "LiftTorqueShaping", "RewardShaping", "SlideShaping"]
+__all__ = ["CombinedShaping", "LiftTorqueShaping", "RewardShaping", "SlideShaping", "checked_shaping"]
+
+
+def checked_shaping(value: object, action: Action) -> float:
+    """A shaping's value for `action` as a float, or the error naming the action."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) or not math.isfinite(value):
+        raise InvalidArgumentError("shaping", f"must return a finite number (action {action.id}, {action.kind.value})",
+                                   value=value)
+    return float(value)
 
 
 @runtime_checkable
@@ -61,11 +72,27 @@ class SlideShaping:
     def __call__(self, action: Action, intersections: IntersectionSet) -> float:
         if action.kind is not ActionKind.SLIDE:
             return 0.0
-        a = intersections.placements[action.from_placement]
-        b = intersections.placements[action.to_placement]
+        return self._between(intersections, action.from_placement, action.to_placement)
+
+    def _between(self, intersections: IntersectionSet, p: int, p2: int) -> float:
+        a = intersections.placements[p]
+        b = intersections.placements[p2]
         d = float(np.hypot(*(np.asarray(a)[:2, 3] - np.asarray(b)[:2, 3])))
         dyaw = abs(wrap_angle(yaw_of(np.asarray(a)) - yaw_of(np.asarray(b))))
         return -(self.penalty_per_slide + self.penalty_per_m * d + self.penalty_per_rad * dyaw)
+
+    def batch(self, actions: Sequence[Action], intersections: IntersectionSet) -> np.ndarray:
+        """`self(a, intersections)` for every action (K,): once per placement pair slid between."""
+        out = np.zeros(len(actions))
+        memo: dict[tuple[int, int], float] = {}
+        for a in actions:
+            if a.kind is ActionKind.SLIDE:
+                key = (a.from_placement, a.to_placement)
+                v = memo.get(key)
+                if v is None:
+                    v = memo[key] = self._between(intersections, *key)
+                out[a.id] = v
+        return out
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -97,6 +124,14 @@ class LiftTorqueShaping:
         tau = float(intersections.torques[action.grasp_id])
         return -self.penalty_at_limit * min(tau / self.max_holding_torque, 1.0)
 
+    def batch(self, actions: Sequence[Action], intersections: IntersectionSet) -> np.ndarray:
+        """`self(a, intersections)` for every action (K,)."""
+        out = np.zeros(len(actions))
+        for a in actions:
+            if a.kind is ActionKind.LIFT:
+                out[a.id] = self(a, intersections)
+        return out
+
 
 @dataclass(frozen=True)
 class CombinedShaping:
@@ -112,3 +147,13 @@ class CombinedShaping:
 
     def __call__(self, action: Action, intersections: IntersectionSet) -> float:
         return float(sum(part(action, intersections) for part in self.parts))
+
+    def batch(self, actions: Sequence[Action], intersections: IntersectionSet) -> np.ndarray:
+        """`self(a, intersections)` for every action (K,), summed in the same order; a part
+        without `batch` is called per action."""
+        total = np.zeros(len(actions))
+        for part in self.parts:
+            values = part.batch(actions, intersections) if callable(getattr(part, "batch", None)) else \
+                np.array([checked_shaping(part(a, intersections), a) for a in actions], dtype=float)
+            total = total + values
+        return total
