@@ -342,3 +342,39 @@ def test_a_spent_deadline_builds_nothing_and_the_planners_pass_it_on():
 def test_the_deadline_must_be_a_deadline():
     with pytest.raises(InvalidArgumentError, match="deadline"):
         build_mdp(tiny_set(), q_init(), NO_SHAPING, deadline=5.0)
+
+
+def test_batched_shaping_gives_exactly_the_per_action_values():
+    """The built-in shapings value all actions at once (`batch`); the MDP's rewards are the
+    same numbers as one call per action (a wrapper without `batch` forces that path)."""
+    inter = random_intersections(8, 12, seed=7, reach=0.8)
+    shaping = CombinedShaping((SlideShaping(penalty_per_rad=0.5), LiftTorqueShaping(max_holding_torque=0.4)))
+
+    def per_action(action, intersections):
+        return shaping(action, intersections)
+
+    batched = build_mdp(inter, q_init(), MdpSettings(shaping=shaping))
+    one_by_one = build_mdp(inter, q_init(), MdpSettings(shaping=per_action))
+    assert np.any(batched.shaping_rewards != 0)
+    assert np.array_equal(batched.shaping_rewards, one_by_one.shaping_rewards)
+    assert np.array_equal(batched.rewards, one_by_one.rewards)
+
+
+def test_a_combined_shaping_calls_parts_without_batch_one_action_at_a_time():
+    inter = random_intersections(5, 6, seed=2)
+    seen = []
+
+    def custom(action, intersections):
+        seen.append(action.id)
+        return -0.25 if action.kind is ActionKind.APPROACH else 0.0
+
+    mdp = build_mdp(inter, q_init(), MdpSettings(shaping=CombinedShaping((SlideShaping(), custom))))
+    assert sorted(seen) == list(range(mdp.n_actions))
+    approach = np.array([a.kind is ActionKind.APPROACH for a in mdp.actions])
+    assert np.all(mdp.shaping_rewards[approach] == -0.25)
+
+
+def test_a_combined_part_without_batch_is_still_checked():
+    inter = random_intersections(5, 6, seed=2)
+    with pytest.raises(InvalidArgumentError, match="shaping"):
+        build_mdp(inter, q_init(), MdpSettings(shaping=CombinedShaping((SlideShaping(), lambda a, i: math.nan))))
