@@ -40,6 +40,7 @@ probabilities change, through `set_probabilities` / `mark_solved` (which
 
 from __future__ import annotations
 
+import gc
 import logging
 import math
 from collections.abc import Sequence
@@ -147,16 +148,18 @@ class TaskMdp:
         self._items = items
         self._index = index
         n = len(actions)
-        self._src = np.fromiter((a.start for a in actions), dtype=np.int64, count=n)
-        self._dst = np.fromiter((a.goal for a in actions), dtype=np.int64, count=n)
+        # the actions' fields as columns (one transposition in C, not a generator per field)
+        _, kinds, src, dst, _, grasps, from_p, to_p, prob = zip(*actions) if n else ((),) * len(Action._fields)
+        self._src = np.array(src, dtype=np.int64)
+        self._dst = np.array(dst, dtype=np.int64)
         code = {k: i for i, k in enumerate(KIND_CODES)}
-        self._kinds = np.fromiter((code[a.kind] for a in actions), dtype=np.int8, count=n)
-        self._grasps = np.fromiter((a.grasp_id for a in actions), dtype=np.int64, count=n)
-        self._from_p = np.fromiter((a.from_placement for a in actions), dtype=np.int64, count=n)
-        self._to_p = np.fromiter((a.to_placement for a in actions), dtype=np.int64, count=n)
+        self._kinds = np.array([code[k] for k in kinds], dtype=np.int8)
+        self._grasps = np.array(grasps, dtype=np.int64)
+        self._from_p = np.array(from_p, dtype=np.int64)
+        self._to_p = np.array(to_p, dtype=np.int64)
         self._rewards = np.asarray(rewards, dtype=float)
         self._shaping = np.asarray(shaping, dtype=float)
-        self._prob = np.fromiter((a.initial_probability for a in actions), dtype=float, count=n)
+        self._prob = np.array(prob, dtype=float)
         self._solved = np.zeros(n, dtype=bool)
         self._target_ids = np.array([s.id for s in states if s.is_target], dtype=np.int64)
         self._terminal = np.array([s.terminal for s in states], dtype=bool)
@@ -175,7 +178,7 @@ class TaskMdp:
         indices[1::2] = self.failure
         self._matrix = sp.csr_matrix((np.empty(2 * n), indices, indptr), shape=(n, len(states)))
         self._matrix_version = -1
-        self._edges = {(a.start, a.goal): a.id for a in actions}
+        self._edges = dict(zip(zip(src, dst), range(n)))
         self._graph: nx.DiGraph | None = None
 
     @property
@@ -438,6 +441,19 @@ def build_mdp(intersections: IntersectionSet, q_init: Sequence[float] | np.ndarr
     `deadline`: a big set makes tens of thousands of actions (and as many shaping
     calls); the build raises `DeadlineExceeded` at the first check past it.
     """
+    # Hundreds of thousands of small tuples, none of them in a cycle: the cyclic collector's
+    # passes over them cost about a third of the build.
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        return _build_mdp(intersections, q_init, settings, deadline)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _build_mdp(intersections: IntersectionSet, q_init: Sequence[float] | np.ndarray, settings: MdpSettings | None,
+               deadline: Deadline | None) -> TaskMdp:
     settings = settings if settings is not None else MdpSettings()
     if deadline is not None and not isinstance(deadline, Deadline):
         raise InvalidArgumentError("deadline", "must be a regrasp.Deadline", value=type(deadline).__name__)
@@ -479,52 +495,8 @@ def build_mdp(intersections: IntersectionSet, q_init: Sequence[float] | np.ndarr
     states.append(State(id=failure, kind=StateKind.FAILURE, grasp_id=None, placement_id=None,
                         q=np.empty(0), manifolds=()))
 
-    p_in, p_between = settings.inside_probability, settings.between_probability
     actions: list[Action] = []
-
-    def act(kind: ActionKind, start: int, goal: int, manifolds: tuple[Manifold, ...], g: int, pf: int,
-            pt: int) -> None:
-        if len(actions) % DEADLINE_STRIDE == 0:
-            deadline.check(f"{stage} ({len(actions)} actions)")
-        actions.append(Action(len(actions), kind, start, goal, manifolds, g, pf, pt,
-                              p_in if kind in _INSIDE else p_between))
-
-    by_placement: dict[int, list[int]] = {}
-    by_grasp: dict[int, list[int]] = {}
-    for it in items:
-        by_placement.setdefault(it.placement_id, []).append(it.grasp_id)
-        by_grasp.setdefault(it.grasp_id, []).append(it.placement_id)
-
-    pre, grs, lft = StateKind.PREGRASP, StateKind.GRASP, StateKind.LIFTED
-    for g in by_placement.get(p_start, []):
-        act(ActionKind.TRANSIT, 0, index[(pre, g, p_start)], (reg(p_start),), g, p_start, p_start)
-    for p, grasps in sorted(by_placement.items()):
-        for g in grasps:
-            for g2 in grasps:
-                if g2 != g:
-                    act(ActionKind.TRANSIT, index[(pre, g, p)], index[(pre, g2, p)], (reg(p),), g2, p, p)
-    for it in items:
-        g, p = it.grasp_id, it.placement_id
-        act(ActionKind.APPROACH, index[(pre, g, p)], index[(grs, g, p)], (reg(p), sld(g)), g, p, p)
-    for it in items:
-        g, p = it.grasp_id, it.placement_id
-        act(ActionKind.RELEASE, index[(grs, g, p)], index[(pre, g, p)], (sld(g), reg(p)), g, p, p)
-    for it in items:
-        if it.liftable:
-            g, p = it.grasp_id, it.placement_id
-            act(ActionKind.LIFT, index[(grs, g, p)], index[(lft, g, p)], (sld(g), trf(g)), g, p, p)
-    for g, placements in sorted(by_grasp.items()):
-        for p in placements:
-            for p2 in placements:
-                if p2 != p:
-                    act(ActionKind.SLIDE, index[(grs, g, p)], index[(grs, g, p2)], (sld(g),), g, p, p2)
-    for g, placements in sorted(by_grasp.items()):
-        if (lft, g, p_goal) not in index:
-            continue
-        for p in placements:
-            if p != p_goal and (lft, g, p) in index:
-                act(ActionKind.TRANSFER, index[(lft, g, p)], index[(lft, g, p_goal)], (trf(g),), g, p, p_goal)
-
+    _actions(actions, items, index, p_start, p_goal, settings, (reg, sld, trf), deadline, stage)
     is_target = np.array([s.is_target for s in states], dtype=bool)
     dst = np.fromiter((a.goal for a in actions), dtype=np.int64, count=len(actions))
     shaping = np.zeros(len(actions))
@@ -550,3 +522,65 @@ def build_mdp(intersections: IntersectionSet, q_init: Sequence[float] | np.ndarr
                   rewards=rewards, shaping=shaping, items=item_map, index=index)
     log.debug("built %r from %d items (%d placements, %d grasps)", mdp, len(items), n_p, n_g)
     return mdp
+
+
+def _actions(actions: list[Action], items: list[GraspAtPlacement], index: dict[tuple[StateKind, int, int], int],
+             p_start: int, p_goal: int, settings: MdpSettings, manifolds: tuple, deadline: Deadline,
+             stage: str) -> None:
+    """Append every action of the module docstring to `actions`, ids in order.
+
+    Tens of thousands on a big level: each is made as a plain tuple (`Action` is a
+    NamedTuple) in the loops themselves, and the deadline is looked at once per group."""
+    reg, sld, trf = manifolds
+    prob = {k: settings.inside_probability if k in _INSIDE else settings.between_probability for k in ActionKind}
+    new, append = tuple.__new__, actions.append
+    by_placement: dict[int, list[int]] = {}
+    by_grasp: dict[int, list[int]] = {}
+    for it in items:
+        by_placement.setdefault(it.placement_id, []).append(it.grasp_id)
+        by_grasp.setdefault(it.grasp_id, []).append(it.placement_id)
+
+    def check() -> None:
+        deadline.check(f"{stage} ({len(actions)} actions)")
+
+    pre, grs, lft = StateKind.PREGRASP, StateKind.GRASP, StateKind.LIFTED
+    kind, pr = ActionKind.TRANSIT, prob[ActionKind.TRANSIT]
+    for g in by_placement.get(p_start, []):
+        append(new(Action, (len(actions), kind, 0, index[(pre, g, p_start)], (reg(p_start),), g, p_start, p_start,
+                            pr)))
+    for p, grasps in sorted(by_placement.items()):
+        m = (reg(p),)
+        ids = [index[(pre, g, p)] for g in grasps]
+        for g, sg in zip(grasps, ids):
+            check()
+            for g2, sg2 in zip(grasps, ids):
+                if g2 != g:
+                    append(new(Action, (len(actions), kind, sg, sg2, m, g2, p, p, pr)))
+    check()
+    for kind, src, dst, pair in ((ActionKind.APPROACH, pre, grs, lambda g, p: (reg(p), sld(g))),
+                                 (ActionKind.RELEASE, grs, pre, lambda g, p: (sld(g), reg(p))),
+                                 (ActionKind.LIFT, grs, lft, lambda g, p: (sld(g), trf(g)))):
+        pr = prob[kind]
+        for it in items:
+            if kind is ActionKind.LIFT and not it.liftable:
+                continue
+            g, p = it.grasp_id, it.placement_id
+            append(new(Action, (len(actions), kind, index[(src, g, p)], index[(dst, g, p)], pair(g, p), g, p, p, pr)))
+        check()
+    kind, pr = ActionKind.SLIDE, prob[ActionKind.SLIDE]
+    for g, placements in sorted(by_grasp.items()):
+        m = (sld(g),)
+        ids = [index[(grs, g, p)] for p in placements]
+        for p, sp_ in zip(placements, ids):
+            check()
+            for p2, sp2 in zip(placements, ids):
+                if p2 != p:
+                    append(new(Action, (len(actions), kind, sp_, sp2, m, g, p, p2, pr)))
+    kind, pr = ActionKind.TRANSFER, prob[ActionKind.TRANSFER]
+    for g, placements in sorted(by_grasp.items()):
+        if (lft, g, p_goal) not in index:
+            continue
+        goal, m = index[(lft, g, p_goal)], (trf(g),)
+        for p in placements:
+            if p != p_goal and (lft, g, p) in index:
+                append(new(Action, (len(actions), kind, index[(lft, g, p)], goal, m, g, p, p_goal, pr)))
