@@ -228,3 +228,22 @@ def test_values_of_every_action_kind_appear_in_a_sequence():
     mdp = build_mdp(rearrange_set(), q_init())
     seq = task_sequence(mdp, value_iteration(mdp))
     assert {a.kind for a in seq.actions} == set(ActionKind) - {ActionKind.PLACE}  # the planner appends the place
+
+
+def test_value_iteration_stops_at_its_deadline_and_the_planner_keeps_its_state():
+    from _task_fixtures import q_init, random_intersections
+
+    from regrasp.deadline import Deadline, DeadlineExceeded
+    from regrasp.task import make_task_planner
+
+    inter = random_intersections(6, 9, seed=3)
+    spent = Deadline()
+    spent.cancel()
+    with pytest.raises(DeadlineExceeded, match="value iteration"):
+        value_iteration(build_mdp(inter, q_init()), deadline=spent)
+    deadline = Deadline()
+    planner = make_task_planner(inter, q_init(), deadline=deadline)
+    deadline.cancel()  # built in time; the first sequence is asked for too late
+    with pytest.raises(DeadlineExceeded):
+        planner.next_sequence()
+    assert planner.last_result is None and planner.stats.plans == 0

@@ -313,8 +313,11 @@ class Run:
         task, inter = level.task, level.inter
         self.activity = f"the task and motion loop (level {level.index})"
         while not self.deadline.expired():
-            with self.clock("task_planning"):
-                sequence = task.next_sequence()
+            try:
+                with self.clock("task_planning"):
+                    sequence = task.next_sequence()
+            except DeadlineExceeded:  # value iteration over a big level ran into the deadline
+                return None
             if not sequence.actions or not sequence.solved:
                 # only after motion failures: not a proof (which failures were seen depends on the clock)
                 level.dead = f"no sequence left after motion failures ({sequence.reason})"

@@ -89,6 +89,7 @@ class MtgPlanner:
     def __init__(self, intersections: IntersectionSet, q_init: np.ndarray, *, settings: MtgSettings | None = None,
                  mdp_settings: MdpSettings | None = None, deadline: Deadline | None = None) -> None:
         self._settings = settings if settings is not None else MtgSettings()
+        self._deadline = deadline
         self._mdp = build_mdp(intersections, q_init, mdp_settings, deadline=deadline)
         s = self._settings
         inside = np.array([a.inside for a in self._mdp.actions], dtype=bool)
@@ -146,6 +147,8 @@ class MtgPlanner:
         """The current minimum-weight lead (recomputed only after a report)."""
         if self._sequence is not None:
             return self._sequence
+        if self._deadline is not None:
+            self._deadline.check("the mode transition graph's shortest path")
         self._sequence = self._lead()
         s = self._stats
         self._stats = PlannerStats(plans=s.plans + 1, replans=s.replans + self._failed_since_plan,

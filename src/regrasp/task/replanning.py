@@ -175,6 +175,9 @@ class TaskPlanner:
     remaining attempt, or value iteration hit its cap), propose the most probable
     sequence instead (`most_likely_sequence`, marked `fallback=True`): the motion planner
     is still owed the best attempt. With False the LOOP result is returned as is.
+
+    deadline: the build, value iteration and the fallback stop at it (`DeadlineExceeded`;
+    the planner's state is as before the call that raised).
     """
 
     name = "mdp"
@@ -184,6 +187,7 @@ class TaskPlanner:
                  similarity: SimilarityRule | None = None, fallback: bool = True,
                  deadline: Deadline | None = None) -> None:
         self._fallback = bool(fallback)
+        self._deadline = deadline
         self._mdp = build_mdp(intersections, q_init, mdp_settings, deadline=deadline)
         self._vi = value_iteration_settings if value_iteration_settings is not None else ValueIterationSettings()
         self._similarity = similarity if similarity is not None else SimilarityRule()
@@ -225,12 +229,14 @@ class TaskPlanner:
             # (approach ⇄ release) sinks by one step reward per sweep; from below (capped
             # at −F) values rise along paths in a few sweeps.
             initial = np.minimum(initial, -self._mdp.settings.failure_penalty)
-        self._result = value_iteration(self._mdp, self._vi, initial=initial)
+        self._result = value_iteration(self._mdp, self._vi, initial=initial, deadline=self._deadline)
         if not self._result.converged:
             log.warning("value iteration stopped after %d sweeps (residual %.3g)", self._result.iterations,
                         self._result.residual)
         seq = task_sequence(self._mdp, self._result)
         if seq.status is SequenceStatus.LOOP and self._fallback:
+            if self._deadline is not None:
+                self._deadline.check("the most likely task sequence")
             best = most_likely_sequence(self._mdp)
             log.info("greedy policy loops (%s); proposing the most probable sequence (p = %.3g)", seq.reason,
                      best.value)

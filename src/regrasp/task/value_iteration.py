@@ -40,6 +40,7 @@ from enum import StrEnum
 import networkx as nx
 import numpy as np
 
+from ..deadline import Deadline
 from ..errors import InvalidArgumentError
 from .mdp import TaskMdp
 from .sequence import SequenceStatus, TaskSequence
@@ -112,12 +113,19 @@ def q_values(mdp: TaskMdp, values: np.ndarray | ValueResult) -> np.ndarray:
     return np.where(mdp.usable_actions(), q, -np.inf)
 
 
+SWEEPS_PER_DEADLINE_CHECK = 64
+"""`value_iteration` looks at its deadline once per this many sweeps."""
+
+
 def value_iteration(mdp: TaskMdp, settings: ValueIterationSettings | None = None,
-                    initial: np.ndarray | ValueResult | None = None) -> ValueResult:
+                    initial: np.ndarray | ValueResult | None = None, *,
+                    deadline: Deadline | None = None) -> ValueResult:
     """Optimal values of `mdp` under its current probabilities (see the module docstring).
 
     initial: values to start from (re-planning passes the previous result); −F by
         default. Terminal and dead states are reset to their fixed values first.
+    deadline: raises `DeadlineExceeded` at a check past it (a big MDP under load may
+        sweep for seconds).
     """
     settings = settings if settings is not None else ValueIterationSettings()
     update, fixed = _fixed_values(mdp)
@@ -146,6 +154,8 @@ def value_iteration(mdp: TaskMdp, settings: ValueIterationSettings | None = None
     if heads.size == 0:
         residual, status = 0.0, ConvergenceStatus.CONVERGED
     while heads.size and iterations < settings.max_iterations:
+        if deadline is not None and iterations % SWEEPS_PER_DEADLINE_CHECK == 0:
+            deadline.check(f"value iteration (sweep {iterations})")
         q = rho + gamma * (matrix @ v)
         best = np.maximum.reduceat(q, starts)
         residual = float(np.max(np.abs(best - v[heads])))
