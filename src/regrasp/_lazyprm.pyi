@@ -139,7 +139,7 @@ def boxes_clear(points: ArrayLike, hull: ArrayLike, rotations: ArrayLike, origin
 
 
 def pads_seat(poses: ArrayLike, points: ArrayLike, normals: ArrayLike, x_lo: float, x_hi: float, half_z: float,
-              half_open: float, compliance: float, cos_cone: float) -> np.ndarray: ...
+              half_open: float, compliance: float, cos_cone: float, cell_m: float) -> np.ndarray: ...
 
 
 def pad_contacts(poses: ArrayLike, points: ArrayLike, x_lo: float, x_hi: float, half_z: float,

@@ -1051,7 +1051,8 @@ cdef extern from "_core/pads.hpp" namespace "regrasp" nogil:
                                                  const double* H, int nb, double cell, unsigned char* clear)
     void pads_seat_core "regrasp::pads_seat"(const double* G, int K, const double* P, const double* N, int n_pts,
                                              double x_lo, double x_hi, double half_z, double half_open,
-                                             double compliance, double cos_cone, unsigned char* seat)
+                                             double compliance, double cos_cone, double cell,
+                                             unsigned char* seat)
     void lattice_clear_core "regrasp::lattice_clear"(const double* R, const double* O, int K, const double* L, int nl,
                                                      const double* F, double cx, double cy, const double* heights,
                                                      int nx, int ny, unsigned char* clear)
@@ -1125,9 +1126,10 @@ def lattice_clear(rotations, origins, lattice, frame, cell_m, heights, free):
     return F
 
 
-def pads_seat(poses, points, normals, x_lo, x_hi, half_z, half_open, compliance, cos_cone):
+def pads_seat(poses, points, normals, x_lo, x_hi, half_z, half_open, compliance, cos_cone, cell_m):
     """(K,) bool: `regrasp.perception.antipodal.pads_seat`'s verdict for `poses` (K, 4, 4)
-    against surface `points` and `normals` (N, 3) in the same frame."""
+    against surface `points` and `normals` (N, 3) in the same frame; `cell_m`: the point
+    grid's cell (m)."""
     cdef cnp.ndarray G = _finite_rows(poses, "poses", (4, 4))
     cdef cnp.ndarray P = _finite_rows(points, "points", (3,))
     cdef cnp.ndarray N = _finite_rows(normals, "normals", (3,))
@@ -1136,10 +1138,11 @@ def pads_seat(poses, points, normals, x_lo, x_hi, half_z, half_open, compliance,
     cdef double a = _real(x_lo, "x_lo"), b = _real(x_hi, "x_hi"), hz = _real(half_z, "half_z", 0.0, None, False)
     cdef double ho = _real(half_open, "half_open", 0.0, None, False)
     cdef double comp = _real(compliance, "compliance", 0.0, None, False), cc = _real(cos_cone, "cos_cone")
+    cdef double cell = _real(cell_m, "cell_m", 0.0)
     cdef int K = <int>G.shape[0], n_p = <int>P.shape[0]
     cdef cnp.ndarray out = np.ones(K, dtype=np.bool_)
     with nogil:
-        pads_seat_core(<double*>G.data, K, <double*>P.data, <double*>N.data, n_p, a, b, hz, ho, comp, cc,
+        pads_seat_core(<double*>G.data, K, <double*>P.data, <double*>N.data, n_p, a, b, hz, ho, comp, cc, cell,
                        <unsigned char*>out.data)
     return out
 

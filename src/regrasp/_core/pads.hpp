@@ -163,8 +163,9 @@ inline void boxes_clear(const double* P, int np, const double* hull, int nh, con
 // normals N (np,3), all in one frame: seat[k] = 1 when the grasp is held still (or not judged).
 // Footprint: x in [x_lo, x_hi], |y| <= half_open, |z| <= half_z (grasp frame, inclusive).
 inline void pads_seat(const double* G, int K, const double* P, const double* N, int np, double x_lo, double x_hi,
-                      double half_z, double half_open, double compliance, double cos_cone, std::uint8_t* seat) {
-  PointGrid grid(P, np, 0.01);
+                      double half_z, double half_open, double compliance, double cos_cone, double cell,
+                      std::uint8_t* seat) {
+  PointGrid grid(P, np, cell);
   std::vector<int> idx;
   std::vector<double> loc;
   for (int k = 0; k < K; ++k) {
@@ -177,13 +178,14 @@ inline void pads_seat(const double* G, int K, const double* P, const double* N, 
     loc.clear();
     grid.any_in_box(r, o, c, h, 1e-9, [&](int i) {
       const double d0 = P[3 * i] - o[0], d1 = P[3 * i + 1] - o[1], d2 = P[3 * i + 2] - o[2];
+      const double z = d0 * r[2] + d1 * r[5] + d2 * r[8];  // the thinnest extent first
+      if (!(std::abs(z) <= half_z)) return false;
       const double x = d0 * r[0] + d1 * r[3] + d2 * r[6];
+      if (!(x >= x_lo && x <= x_hi)) return false;
       const double y = d0 * r[1] + d1 * r[4] + d2 * r[7];
-      const double z = d0 * r[2] + d1 * r[5] + d2 * r[8];
-      if (x >= x_lo && x <= x_hi && std::abs(z) <= half_z && std::abs(y) <= half_open) {
-        idx.push_back(i);
-        loc.insert(loc.end(), {x, y, z});
-      }
+      if (!(std::abs(y) <= half_open)) return false;
+      idx.push_back(i);
+      loc.insert(loc.end(), {x, y, z});
       return false;
     });
     const int m = static_cast<int>(idx.size());

@@ -177,6 +177,7 @@ class _PairSolver:
         # same placement, or with the same grasp) set them to the same poses again.
         self._placed: bytes | None = None
         self._held: bytes | None = None
+        self._widths: dict[bytes, float] = {}  # a grasp's closing width, by its pose
 
     def _clone(self, situation: Situation) -> CollisionChecker:
         checker = self.free.clone()
@@ -238,7 +239,10 @@ class _PairSolver:
         key = np.ascontiguousarray(grasp, dtype=float).tobytes()
         if key == self._held:
             return
-        opening = min(object_width_along(self.parts, grasp), self.max_opening)
+        width = self._widths.get(key)
+        if width is None:
+            width = self._widths[key] = object_width_along(self.parts, grasp)
+        opening = min(width, self.max_opening)
         for checker in (self.on_table, self.lifted):
             checker.attach_object(grasp)
             checker.set_gripper_opening(opening)

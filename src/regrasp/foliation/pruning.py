@@ -151,24 +151,52 @@ def _coal_tf(T: np.ndarray) -> coal.Transform3s:
 
 @dataclass(frozen=True, eq=False)
 class _Solid:
-    """A shape, its pose in its parent frame and a bound: a box's half extents (an OBB
-    test) or else a sphere's centre (in the shape frame) and radius."""
+    """A shape, its pose in its parent frame and bounds: a box's half extents (an OBB
+    test) or else a sphere's centre (in the shape frame) and radius; and for every shape
+    its local bounding box (`box_centre`, `box_half`), for the box-against-box test."""
 
     geometry: coal.CollisionGeometry
     pose: np.ndarray
     half: np.ndarray | None
     centre: np.ndarray
     radius: float
+    box_centre: np.ndarray
+    box_half: np.ndarray
 
 
 def _solid(geometry: coal.CollisionGeometry, pose: np.ndarray, shape: Shape | None = None) -> _Solid:
     if isinstance(shape, Box):
         half = 0.5 * np.asarray(shape.size, dtype=float)
-        return _Solid(geometry, pose, half, np.zeros(3), float(np.linalg.norm(half)))
+        return _Solid(geometry, pose, half, np.zeros(3), float(np.linalg.norm(half)), np.zeros(3), half)
     geometry.computeLocalAABB()
     box = geometry.aabb_local
     lo, hi = np.asarray(box.min_), np.asarray(box.max_)
-    return _Solid(geometry, pose, None, 0.5 * (lo + hi), float(0.5 * np.linalg.norm(hi - lo)))
+    centre = 0.5 * (lo + hi)
+    return _Solid(geometry, pose, None, centre, float(0.5 * np.linalg.norm(hi - lo)), centre, 0.5 * (hi - lo))
+
+
+def _boxes_apart(a: _Solid, Ta: np.ndarray, b: _Solid, Tb: np.ndarray) -> np.ndarray:
+    """(N,) whether the bounding box of `a` at each pose `Ta` (N,4,4) and that of `b` at
+    `Tb` are separated along one of the 15 axes of the separating-axis test (a shape lies
+    in its box, so separated boxes cannot collide; the absolute rotations are padded, so
+    a near-parallel edge pair never separates by rounding)."""
+    ra, ha = Ta[:, :3, :3], a.box_half
+    rb, hb = Tb[:3, :3], b.box_half
+    ca = np.einsum("nij,j->ni", ra, a.box_centre) + Ta[:, :3, 3]
+    cb = rb @ b.box_centre + Tb[:3, 3]
+    R = np.einsum("nki,kj->nij", ra, rb)                 # b's axes in a's frame
+    t = np.einsum("nki,nk->ni", ra, cb - ca)             # b's centre in a's frame
+    absR = np.abs(R) + 1e-9
+    apart = np.any(np.abs(t) > ha + absR @ hb, axis=1)
+    apart |= np.any(np.abs(np.einsum("ni,nij->nj", t, R)) > np.einsum("i,nij->nj", ha, absR) + hb, axis=1)
+    for i in range(3):
+        i1, i2 = (i + 1) % 3, (i + 2) % 3
+        for j in range(3):
+            j1, j2 = (j + 1) % 3, (j + 2) % 3
+            reach = (ha[i1] * absR[:, i2, j] + ha[i2] * absR[:, i1, j]
+                     + hb[j1] * absR[:, i, j2] + hb[j2] * absR[:, i, j1])
+            apart |= np.abs(t[:, i2] * R[:, i1, j] - t[:, i1] * R[:, i2, j]) > reach
+    return apart
 
 
 def _apart(a: _Solid, Ta: np.ndarray, b: _Solid, Tb: np.ndarray) -> np.ndarray:
@@ -230,6 +258,7 @@ class HandCheck:
                     continue
                 todo = np.nonzero(~hit)[0]
                 todo = todo[~_apart(solid, Ta[todo], other, To)]
+                todo = todo[~_boxes_apart(solid, Ta[todo], other, To)]
                 tf_other = _coal_tf(To)
                 for n in todo:
                     self._result.clear()

@@ -335,7 +335,7 @@ def pads_seat(grasp_poses: np.ndarray, surface_object: np.ndarray, normals_objec
         return np.ones(0, dtype=bool)
     return _lazyprm.pads_seat(poses, pts, nrm, geom.finger_tip_x_m - geom.finger_length_m, geom.finger_tip_x_m,
                               0.5 * geom.finger_height_m, 0.5 * geom.max_opening_m, compliance_m,
-                              math.cos(math.atan(friction)))
+                              math.cos(math.atan(friction)), _GRID_CELL_M)
 
 
 def _empty_candidates() -> _Candidates:

@@ -214,6 +214,10 @@ class Observation:
     labels: np.ndarray
 
 
+_ROW_BLOCK = 8192
+"""Rows per matrix product in `render` (see there)."""
+
+
 def render(mesh: SceneMesh, camera_pose: Transform, rng: np.random.Generator, *,
            camera: DepthCamera = DepthCamera()) -> Observation:
     """Ray-cast one depth image of `mesh` from `camera_pose` (optical frame, world).
@@ -225,9 +229,11 @@ def render(mesh: SceneMesh, camera_pose: Transform, rng: np.random.Generator, *,
     if not isinstance(rng, np.random.Generator):
         raise InvalidArgumentError("rng", "must be a numpy.random.Generator", value=type(rng).__name__)
     dirs_cam = camera.ray_directions()
-    # (H*W, 3) by (3, 3) as an einsum: numpy hands the matmul to a threaded BLAS whose
-    # start-up on a busy 2-core machine cost 15x the arithmetic (0.15 s per image)
-    dirs = np.einsum("ij,kj->ik", dirs_cam, cam[:3, :3])
+    # (H*W, 3) by (3, 3) in blocks of rows: in one call OpenBLAS splits the product over
+    # threads, whose hand-offs on a busy 2-core machine cost 15x the arithmetic (0.15 s per
+    # image); a block this small runs on the calling thread, with the very same bits.
+    rot_t = cam[:3, :3].T
+    dirs = np.concatenate([dirs_cam[i:i + _ROW_BLOCK] @ rot_t for i in range(0, len(dirs_cam), _ROW_BLOCK)])
     unit = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
     tri_all, dist_all = cast_first(mesh.mesh, cam[:3, 3], unit)
     n_px = camera.width_px * camera.height_px
