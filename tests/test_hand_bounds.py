@@ -50,5 +50,5 @@ def test_an_offset_mesh_bound_is_its_local_box():
     other = _box((0.02, 0.02, 0.02))
     near, far = np.eye(4), np.eye(4)
     near[:3, 3] = [0.15, 0.025, 0.0]   # inside the mesh's box
-    far[:3, 3] = [0.0, 0.025, 0.0]     # clear of it, though within its bounding sphere's reach
+    far[:3, 3] = [0.0, 0.025, 0.0]     # clear of it
     assert _boxes_apart(other, np.stack([near, far]), mesh, np.eye(4)).tolist() == [False, True]
