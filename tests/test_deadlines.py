@@ -26,6 +26,7 @@ from regrasp.foliation.intersections import IntersectionSampler, IntersectionSet
 from regrasp.perception import AntipodalGraspPredictor
 from regrasp.io import load_scene, parse_scene
 from regrasp.planner import RegraspPlanner, RegraspSettings
+from regrasp.task import MdpSettings
 from regrasp.trajectory import PlanStatus
 
 ORACLE = RegraspSettings(analysis=AnalysisSettings(com="oracle"))
@@ -217,3 +218,35 @@ def test_improving_a_found_plan_is_optional_and_never_makes_it_longer() -> None:
     assert len(better.segments) <= len(first.segments)
     # by default a plan returns as soon as it is found; improving spends the rest of the budget
     assert better.stats["planning_time_s"] >= first.stats["planning_time_s"]
+
+
+# ------------------------------------------------------------------ issue 15: the task MDP's build
+
+@pytest.mark.slow
+def test_a_task_mdp_build_past_the_limit_stops_at_its_own_check() -> None:
+    """The MDP build looks at the run's deadline: a build whose (user's, slow) shaping is still
+    running when the limit passes stops at its next check and the run reports its open work
+    itself. Without the checks the build ran on and the watchdog had to abandon the stage
+    ("time ran out during building the task MDP")."""
+    scene = load_scene(shared_path("scenes", "direct-can.json"))
+    limit = 30.0
+    calls: list[int] = []
+    start: list[float] = []
+
+    def slow_shaping(action, intersections) -> float:
+        if not calls:  # the first build's first action: wait out the limit
+            time.sleep(max(0.0, start[0] + limit + 0.1 - time.perf_counter()))
+        calls.append(action.id)
+        time.sleep(0.002)  # then a slow preference: a whole level's build takes seconds
+        return 0.0
+
+    settings = RegraspSettings(analysis=AnalysisSettings(com="oracle"), mdp=MdpSettings(shaping=slow_shaping))
+    planner = RegraspPlanner(scene, settings=settings)
+    start.append(time.perf_counter())
+    plan = planner.plan(seed=0, time_limit_s=limit)
+    wall = time.perf_counter() - start[0]
+    assert calls, "the run never built a task MDP"
+    assert plan.status is PlanStatus.TIMEOUT
+    assert "building the task MDP" not in (plan.reason or ""), plan.reason  # not the watchdog's verdict
+    assert plan.reason.startswith("no complete plan within the time limit"), plan.reason
+    _within_deadline(plan, limit, wall)

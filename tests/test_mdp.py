@@ -320,7 +320,7 @@ def test_the_build_stops_at_its_deadline_during_the_shaping():
     shaping = _CancelAfter(deadline, 10)
     with pytest.raises(DeadlineExceeded, match="building the task MDP"):
         build_mdp(inter, q_init(), MdpSettings(shaping=shaping), deadline=deadline)
-    assert shaping.seen <= 10 + mdp_module.DEADLINE_STRIDE  # stopped at the next check, not at the end
+    assert shaping.seen <= 10 + mdp_module.SHAPING_STRIDE  # stopped at the next check, not at the end
 
 
 def test_a_spent_deadline_builds_nothing_and_the_planners_pass_it_on():

@@ -430,6 +430,8 @@ def _check_intersections(inter: IntersectionSet) -> tuple[int, int, np.ndarray]:
 
 DEADLINE_STRIDE = 2048
 """`build_mdp` looks at its deadline once per this many states or actions made."""
+SHAPING_STRIDE = 64
+"""... and once per this many calls of a shaping without `batch`."""
 
 
 def build_mdp(intersections: IntersectionSet, q_init: Sequence[float] | np.ndarray,
@@ -508,8 +510,8 @@ def _build_mdp(intersections: IntersectionSet, q_init: Sequence[float] | np.ndar
             raise InvalidArgumentError("shaping", f"batch must return {len(actions)} finite numbers",
                                        value=shaping.shape)
     elif settings.shaping is not None:
-        for a in actions:
-            if a.id % DEADLINE_STRIDE == 0:
+        for a in actions:  # a user's shaping may be slow: looked at more often
+            if a.id % SHAPING_STRIDE == 0:
                 deadline.check(f"{stage} (shaping, {a.id} of {len(actions)} actions)")
             shaping[a.id] = checked_shaping(settings.shaping(a, intersections), a)
     rewards = np.where(is_target[dst], settings.target_reward, settings.step_reward) + shaping
