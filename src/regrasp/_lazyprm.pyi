@@ -138,6 +138,10 @@ def boxes_clear(points: ArrayLike, hull: ArrayLike, rotations: ArrayLike, origin
                 half_extents: ArrayLike, cell_m: float, free: np.ndarray) -> np.ndarray: ...
 
 
+def lattice_clear(rotations: ArrayLike, origins: ArrayLike, lattice: ArrayLike, frame: ArrayLike,
+                  cell_m: ArrayLike, heights: ArrayLike, free: np.ndarray) -> np.ndarray: ...
+
+
 def pads_seat(poses: ArrayLike, points: ArrayLike, normals: ArrayLike, x_lo: float, x_hi: float, half_z: float,
               half_open: float, compliance: float, cos_cone: float, cell_m: float) -> np.ndarray: ...
 
