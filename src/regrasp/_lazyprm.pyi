@@ -69,6 +69,7 @@ class _UserConstraint(Protocol):
 class CoreStats:
     """Counters of one core query and where its time went (s)."""
     collision_checks: int
+    clearance_certificates: int
     samples: int
     projections_failed: int
     roadmap_nodes: int

@@ -402,6 +402,7 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
 
     cdef cppclass PlanStats:
         long long collision_checks
+        long long clearance_certificates
         long long samples
         long long projections_failed
         int roadmap_nodes
@@ -463,10 +464,11 @@ cdef class CoreStats:
 
     `planning_time_s` is the core's whole query; the `t_*` fields split it (roadmap search,
     route validation, tree growth, escapes, roadmap densification, linking tree vertices),
-    for profiling. `tree_meets` counts the times the two trees met, `tree_nodes` their size.
+    for profiling. `clearance_certificates` counts the distance certificates that spared
+    collision checks (`regrasp/_core/clearance.hpp`). `tree_meets` counts the times the two trees met, `tree_nodes` their size.
     """
 
-    cdef readonly long long collision_checks, samples, projections_failed
+    cdef readonly long long collision_checks, clearance_certificates, samples, projections_failed
     cdef readonly int roadmap_nodes, roadmap_edges, searches, tree_meets, tree_nodes
     cdef readonly double planning_time_s, t_search, t_validate, t_trees, t_escape, t_grow, t_link
 
@@ -479,6 +481,7 @@ cdef class CoreStats:
 cdef CoreStats _core_stats(const PlanStats& st):
     cdef CoreStats out = CoreStats.__new__(CoreStats)
     out.collision_checks, out.samples, out.projections_failed = st.collision_checks, st.samples, st.projections_failed
+    out.clearance_certificates = st.clearance_certificates
     out.roadmap_nodes, out.roadmap_edges, out.searches = st.roadmap_nodes, st.roadmap_edges, st.searches
     out.tree_meets, out.tree_nodes, out.planning_time_s = st.tree_meets, st.tree_nodes, st.time_s
     out.t_search, out.t_validate, out.t_trees = st.t_search, st.t_validate, st.t_trees

@@ -128,6 +128,7 @@ class MotionStats:
     planning_time_s: float = 0.0
     setup_time_s: float = 0.0
     collision_checks: int = 0
+    clearance_certificates: int = 0
     roadmap_nodes: int = 0
     roadmap_edges: int = 0
     samples: int = 0
@@ -342,6 +343,7 @@ class MotionPlanner:
             status=core.status, path=core.path if core.solved else np.zeros((0, robot.nq)),
             stats=MotionStats(planning_time_s=time.perf_counter() - t0, setup_time_s=setup,
                               collision_checks=stats.collision_checks,
+                              clearance_certificates=stats.clearance_certificates,
                               roadmap_nodes=stats.roadmap_nodes, roadmap_edges=stats.roadmap_edges,
                               samples=stats.samples, projections_failed=stats.projections_failed,
                               searches=stats.searches, roadmap_reused=reused and manifold.queries > 1),

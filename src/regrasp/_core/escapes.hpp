@@ -93,7 +93,7 @@ class Escapes : public Trees {
       double worst = 0.0;
       for (int i = 0; i < nq; ++i) worst = std::max(worst, std::abs(next[i] - cur[i]));
       if (worst > settings.max_step) break;  // a singularity: the joints jump
-      if (!world->valid(next.data()) || !world->edge_valid(cur.data(), next.data(), settings.resolution_m, scratch_)) break;
+      if (!world->valid(next.data()) || !clearance.edge_free(cur.data(), next.data(), settings.resolution_m)) break;
       cur = next;
       buf.insert(buf.end(), cur.begin(), cur.end());
       // keep a tree vertex every max_step of joint motion

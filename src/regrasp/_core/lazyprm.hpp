@@ -37,7 +37,7 @@ class LazyPRM : public Escapes {
   PathStatus plan(const double* start, const double* goal, double time_limit_s, unsigned long long seed,
                   std::vector<double>& path, PlanStats& st) {
     const auto t0 = Clock::now();
-    Query q(start, t0, deadline_after(t0, time_limit_s), world->checks, path, st, settings);
+    Query q(start, t0, deadline_after(t0, time_limit_s), world->checks, clearance.certificates, path, st, settings);
     begin(q, seed);
     if (!world->valid(start) || !supported_at(start)) return finish(q, PATH_INVALID_START);
     if (!world->valid(goal) || !supported_at(goal)) return finish(q, PATH_INVALID_GOAL);
@@ -59,6 +59,7 @@ class LazyPRM : public Escapes {
     const double* start;
     TimePoint t0, deadline;
     long long checks0;             // the world's check counter when the query began
+    long long certificates0;       // and the clearance certificates' counter
     std::vector<double>& path;
     PlanStats& st;
     int s = -1, g = -1;            // the ends' roadmap vertices
@@ -71,9 +72,9 @@ class LazyPRM : public Escapes {
     int tree_round = 0;            // tree rounds grown so far
     TimePoint lap_from;            // where the step being timed began
 
-    Query(const double* start_, TimePoint t0_, TimePoint deadline_, long long checks0_, std::vector<double>& path_,
-          PlanStats& st_, const PlannerSettings& s)
-        : start(start_), t0(t0_), deadline(deadline_), checks0(checks0_), path(path_), st(st_),
+    Query(const double* start_, TimePoint t0_, TimePoint deadline_, long long checks0_, long long certificates0_,
+          std::vector<double>& path_, PlanStats& st_, const PlannerSettings& s)
+        : start(start_), t0(t0_), deadline(deadline_), checks0(checks0_), certificates0(certificates0_), path(path_), st(st_),
           batch(s.batch), tree_rounds(s.tree_rounds) {}
   };
 
@@ -90,6 +91,7 @@ class LazyPRM : public Escapes {
 
   PathStatus finish(Query& q, PathStatus status) {
     q.st.collision_checks = world->checks - q.checks0;
+    q.st.clearance_certificates = clearance.certificates - q.certificates0;
     q.st.roadmap_nodes = num_vertices();
     q.st.roadmap_edges = (int)edges.size();
     q.st.time_s = std::chrono::duration<double>(Clock::now() - q.t0).count();

@@ -49,6 +49,7 @@ struct PlannerSettings {
 
 struct PlanStats {
   long long collision_checks = 0;
+  long long clearance_certificates = 0;  // distance certificates computed (each spares checks)
   long long samples = 0;
   long long projections_failed = 0;
   int roadmap_nodes = 0;

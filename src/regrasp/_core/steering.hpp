@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "clearance.hpp"
 #include "constraint.hpp"
 #include "settings.hpp"
 #include "world.hpp"
@@ -27,9 +28,10 @@ class Steering {
   int nq;
   std::mt19937_64 rng{0};          // seeded by each query: every random draw of the planner
   std::vector<double> scratch_;    // edge-check scratch
+  Clearance clearance;             // states spared a check by a distance certificate
 
   Steering(World* w, const double* lo, const double* hi, const PlannerSettings& s)
-      : world(w), settings(s), nq(w->chain.nq) {
+      : world(w), settings(s), nq(w->chain.nq), clearance(w) {
     lower.assign(lo, lo + nq);
     upper.assign(hi, hi + nq);
   }
@@ -95,6 +97,44 @@ class Steering {
   }
 
   // Whether `q` keeps the constraint's support rule (always true without one).
+  // One state a path check checks on a densified segment: the waypoint ending piece
+  // `piece` (step 0), or step `step` of the piece's `steps` at the check resolution.
+  struct LineState {
+    int piece, step, steps;
+  };
+  std::vector<double> line_ts_;        // each state's place on the segment, t in (0, 1]
+  std::vector<LineState> line_states_;
+
+  // The states a path check checks on the waypoints `out` after a, in order along the line.
+  void line_states(const double* a, const std::vector<double>& out) {
+    const int n = (int)out.size() / nq;
+    line_ts_.clear();
+    line_states_.clear();
+    for (int k = 0; k < n; ++k) {
+      const double* from = k == 0 ? a : &out[(size_t)(k - 1) * nq];
+      const int steps = world->edge_steps(from, &out[(size_t)k * nq], settings.resolution_m);
+      for (int j = 1; j < steps; ++j) {
+        line_ts_.push_back((k + (double)j / steps) / n);
+        line_states_.push_back({k, j, steps});
+      }
+      line_ts_.push_back((double)(k + 1) / n);
+      line_states_.push_back({k, 0, 1});
+    }
+  }
+
+  // The exact values of state `idx`, as World::edge_valid and the waypoint check compute them.
+  void line_state(const double* a, const std::vector<double>& out, int idx, double* q) const {
+    const LineState& s = line_states_[idx];
+    const double* to = &out[(size_t)s.piece * nq];
+    if (s.step == 0) {
+      std::copy(to, to + nq, q);
+      return;
+    }
+    const double* from = s.piece == 0 ? a : &out[(size_t)(s.piece - 1) * nq];
+    const double t = (double)s.step / s.steps;
+    for (int i = 0; i < nq; ++i) q[i] = from[i] + t * (to[i] - from[i]);
+  }
+
   bool supported_at(const double* q) {
     if (!constraint.support || constraint.type != CONSTRAINT_SLIDE) return true;
     world->chain.forward(q, world->gripper, bodies_);
@@ -131,34 +171,33 @@ class Steering {
       for (int i = 0; i < nq; ++i) out.push_back(a[i] + (b[i] - a[i]) * k / n);
   }
 
-  // The straight segment a->b as path waypoints (densify), checked piece by piece exactly
-  // as a path is checked (each waypoint, and each piece at the check resolution), so that
-  // a path the planner returns passes check_path on the same states; pieces are visited in
-  // bisection (van der Corput) order so that a collision in the middle is found early.
+  // The straight segment a->b as path waypoints (densify), checked as a path is checked:
+  // every waypoint, and each piece between two at the check resolution (the states
+  // World::edge_valid checks), so that a path the planner returns passes check_path on the
+  // same states. All of them lie on the line a->b: they are checked as one line, coarse to
+  // fine, where a distance certificate spares the states around each checked one.
   // The endpoint a is the caller's to check.
   bool free_segment(const double* a, const double* b, std::vector<double>& out) {
     out.clear();
     densify(a, b, out);
-    const int n = (int)out.size() / nq;
-    int levels = 0;
-    while ((1 << levels) < n) ++levels;
-    const int denom = 1 << levels;
-    std::vector<int> order;
-    order.reserve(n);
-    for (int k = 0; k < denom; ++k) {
-      int rev = 0;
-      for (int bit = 0; bit < levels; ++bit)
-        if (k & (1 << bit)) rev |= 1 << (levels - 1 - bit);
-      if (rev < n) order.push_back(rev);
-    }
-    // coarse to fine: every waypoint first, then the pieces between them
-    for (int i : order)
-      if (!world->valid(&out[(size_t)i * nq])) return false;
-    for (int i : order) {
-      const double* from = i == 0 ? a : &out[(size_t)(i - 1) * nq];
-      if (!world->edge_valid(from, &out[(size_t)i * nq], settings.resolution_m, scratch_)) return false;
-    }
-    return true;
+    line_states(a, out);
+    return clearance.line_free(a, b, line_ts_, [&](int idx, double* q) { line_state(a, out, idx, q); });
+  }
+
+  // The longest free start of the straight segment a->b, as path waypoints: `out` keeps the
+  // waypoints (densify) up to the last one that it and every state before it (as a path
+  // check checks them) are free; returns false when none is. The states are walked in
+  // order from a (the caller's to check), certificates sparing what they can.
+  bool free_start(const double* a, const double* b, std::vector<double>& out) {
+    out.clear();
+    densify(a, b, out);
+    line_states(a, out);
+    const int first_hit = clearance.line_prefix(a, b, line_ts_, [&](int idx, double* q) { line_state(a, out, idx, q); });
+    int kept = 0;  // waypoints wholly before the first colliding state
+    for (int idx = 0; idx < first_hit; ++idx)
+      if (line_states_[idx].step == 0) kept = line_states_[idx].piece + 1;
+    out.resize((size_t)kept * nq);
+    return kept > 0;
   }
 
   // Waypoints from a to b (excluding a, including b), each step <= max_step in every
@@ -166,6 +205,7 @@ class Steering {
   // strays, stalls or collides.
   bool steer(const double* a, const double* b, std::vector<double>& out, const TimePoint& deadline) {
     out.clear();
+    bool cur_inside = false;  // cur lies inside the clearance certificate last computed
     std::vector<double> cur(a, a + nq), next(nq);
     if (constraint.dim() == 0) {
       // straight segment, densified for the max_step rule and checked as its pieces
@@ -195,8 +235,16 @@ class Steering {
       if (!accepted) return false;
       const double nd = dist(next.data(), b);
       if (!last && nd >= d - 1e-9) return false;  // no progress: the manifold bends away
-      if (!world->valid(next.data())) return false;
-      if (!world->edge_valid(cur.data(), next.data(), settings.resolution_m, scratch_)) return false;
+      if (!(cur_inside && clearance.certified(next.data()))) {
+        // next is checked; its certificate, bounded along the way still to go, spares the
+        // piece from cur when cur lies inside it, and the next steps while they do
+        if (!world->valid(next.data())) return false;
+        clearance.direction(next.data(), b);
+        const double ahead = std::max(nd, 1e-12);
+        clearance.try_certify(next.data(), 1.0, std::min(1.0, settings.interp_step / ahead));
+        cur_inside = clearance.certified(cur.data());
+        if (!cur_inside && !clearance.edge_free(cur.data(), next.data(), settings.resolution_m)) return false;
+      }
       out.insert(out.end(), next.begin(), next.end());
       cur = next;
       if (nd < 1e-9) break;

@@ -102,20 +102,19 @@ class Trees : public Roadmap {
     }
     std::vector<double> buf;
     if (constraint.dim() == 0) {
-      // walk toward q and keep the free part: trees creep into narrow openings
-      const double frac = settings.partial_extension
-                              ? world->free_fraction(vertex(near), q.data(), settings.resolution_m, scratch_)
-                              : ((world->valid(q.data()) &&
-                                  world->edge_valid(vertex(near), q.data(), settings.resolution_m, scratch_)) ? 1.0 : 0.0);
-      if (frac < 1.0) {
-        if (!settings.partial_extension) return -1;
-        reached = false;
-        if (frac * dist(vertex(near), q.data()) < settings.min_extension) return -1;
-        // the last state the walk found free (checked, and reached at the check resolution)
-        for (int i = 0; i < nq; ++i) q[i] = vertex(near)[i] + frac * (q[i] - vertex(near)[i]);
+      if (settings.partial_extension) {
+        // walk toward q and keep the free part: trees creep into narrow openings. The part
+        // kept ends on a waypoint, every state before it checked as a path check checks it
+        if (!free_start(vertex(near), q.data(), buf)) return -1;
+        const double* last = &buf[buf.size() - nq];
+        if (dist(last, q.data()) > 1e-12) {
+          reached = false;
+          if (dist(vertex(near), last) < settings.min_extension) return -1;
+          std::copy(last, last + nq, q.begin());
+        }
+      } else if (!world->valid(q.data()) || !free_segment(vertex(near), q.data(), buf)) {
+        return -1;
       }
-      // the path's pieces are what a path check checks: check them as such
-      if (!free_segment(vertex(near), q.data(), buf)) return -1;
     } else {
       if (!world->valid(q.data())) return -1;
       if (!steer(vertex(near), q.data(), buf, deadline)) return -1;

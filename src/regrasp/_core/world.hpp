@@ -421,6 +421,7 @@ class World {
     bool hit = false;
     auto report = [&](int kind, int a, int b) {
       hit = true;
+      last_hit_ = Contact{kind, a, b};
       if (all) all->push_back(Contact{kind, a, b});
       return all == nullptr;  // true: stop now
     };
@@ -456,9 +457,42 @@ class World {
     return hit;
   }
 
+  // The pair found in contact last, tried first: consecutive states of a search collide
+  // mostly where the last one did. The answer is the same as without it.
+  mutable Contact last_hit_{-1, 0, 0};
+
+  // Whether that pair, when the current rules still check it, is in contact at the pose
+  // last set by place().
+  bool last_hit_collides() const {
+    const Contact& c = last_hit_;
+    const int nr = (int)robot.size(), ne = (int)env.size(), no = (int)object.size();
+    switch (c.kind) {
+      case 0:
+        for (const auto& pr : self_pairs)
+          if (pr.first == c.a && pr.second == c.b)
+            return robot_box[c.a].overlaps(robot_box[c.b]) && exact(robot[c.a], robot_tf[c.a], robot[c.b], robot_tf[c.b]);
+        return false;
+      case 1:
+        if (c.a >= nr || c.b >= ne || robot_env_skip[c.a]) return false;
+        return robot_box[c.a].overlaps(env_box[c.b]) && exact(robot[c.a], robot_tf[c.a], env[c.b], env[c.b].local);
+      case 2:
+        if (object_mode == OBJECT_NONE || c.a >= nr || c.b >= no || (fingers_touch_object && finger[c.a])) return false;
+        return robot_box[c.a].overlaps(object_box[c.b]) && exact(robot[c.a], robot_tf[c.a], object[c.b], object_tf[c.b]);
+      case 3: {
+        if (object_mode == OBJECT_NONE || c.a >= no || c.b >= ne || (object_touch_table && env_is_table[c.b])) return false;
+        const double margin = env_is_table[c.b] ? kLiftedTableClearance : 0.0;
+        return object_box[c.a].overlaps(env_box[c.b], margin) &&
+               exact(object[c.a], object_tf[c.a], env[c.b], env[c.b].local, margin);
+      }
+      default:
+        return false;
+    }
+  }
+
   bool valid(const double* q) const {
     ++const_cast<World*>(this)->checks;
     place(q);
+    if (last_hit_.kind >= 0 && last_hit_collides()) return false;
     return !collides(nullptr);
   }
 
