@@ -1,0 +1,64 @@
+"""Per-query motion profile on a loaded machine: CPU time as well as wall time.
+
+    PYTHONPATH=src python benchmarks/profile_motion.py [--families table_pick,box,bookshelf_small]
+        [--limit 4] [--seeds 3]
+
+For each query and seed, a fresh `MotionPlanner` plans once (as bench_motion's first query)
+and this prints the wall planning time, the planning thread's CPU time, the collision
+checks and, where the
+tree has them, the clearance certificates, then the medians per family. The CPU time is
+what a shared machine's load hardly moves: use it to compare two trees run one after the
+other (`PYTHONPATH=OTHER/src`), and bench_motion's interleaved run for the figures.
+Every path is verified with `check_path`; a failed one is marked FAIL.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import bench_motion  # noqa: E402  (the benchmark's query loading and path check)
+
+from regrasp.motion import MotionPlanner  # noqa: E402
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--families", default="table_pick,box,bookshelf_small")
+    parser.add_argument("--limit", type=int, default=4)
+    parser.add_argument("--seeds", type=int, default=3)
+    args = parser.parse_args(argv)
+    cpu_by_group: dict[str, list[float]] = {}
+    wall_by_group: dict[str, list[float]] = {}
+    for family, path in bench_motion.query_files(args.families.split(","), args.limit):
+        problem = bench_motion.load_problem(family, path)
+        q = problem.query
+        for seed in range(args.seeds):
+            planner = MotionPlanner(problem.scene)
+            # a first call too short to plan builds the manifold's world (setup) and leaves
+            # its roadmap empty: the second is the first query, timed alone
+            planner.plan(q.start, q.goal, constraint=q.constraint, gripper_opening_m=q.gripper_opening,
+                         time_limit_s=1e-9, seed=seed)
+            c0 = time.thread_time()
+            result = planner.plan(q.start, q.goal, constraint=q.constraint, gripper_opening_m=q.gripper_opening,
+                                  time_limit_s=10.0, seed=seed)
+            cpu = time.thread_time() - c0
+            st = result.stats
+            ok = result.solved and not bench_motion.verify(problem, result.path)
+            cpu_by_group.setdefault(problem.group, []).append(cpu)
+            wall_by_group.setdefault(problem.group, []).append(st.planning_time_s)
+            print(f"{q.name:24s} seed {seed} {'ok  ' if ok else 'FAIL'} wall {st.planning_time_s * 1e3:7.1f} ms  "
+                  f"cpu {cpu * 1e3:7.1f} ms  {st.collision_checks:7d} checks  "
+                  f"{getattr(st, 'clearance_certificates', 0):6d} certificates", flush=True)
+    for group in cpu_by_group:
+        print(f"median {group:18s} wall {statistics.median(wall_by_group[group]) * 1e3:7.1f} ms  "
+              f"cpu {statistics.median(cpu_by_group[group]) * 1e3:7.1f} ms")
+
+
+if __name__ == "__main__":
+    main()
