@@ -129,7 +129,7 @@ class Clearance {
   // ---------------------------------------------------------------- certificates
   // The certificate at q, which the world was last placed at (World::place or
   // World::valid), with the motion bounds taken along the last direction set (line_free,
-  // free_fraction, or `direction`): returns r such that every q + t u, |t| < r, is free,
+  // line_prefix, or `direction`): returns r such that every q + t u, |t| < r, is free,
   // at most `cap_t`; 0 when r would be below `floor_t` (not worth keeping) or q is not
   // free. The distances it found stay for `certified`.
   double certify(const double* q, double cap_t, double floor_t) {
@@ -225,8 +225,6 @@ class Clearance {
     }
     return true;
   }
-
-  void forget() { cert_ok_ = false; }
 
  private:
   // One pair the world checks: kind as in Contact (0 self, 1 robot-env, 2 robot-object,

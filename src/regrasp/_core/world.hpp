@@ -510,19 +510,6 @@ class World {
     return std::max(1, (int)steps);
   }
 
-  // Walks a->b in order and returns the fraction t in [0, 1] of the last free state
-  // before the first collision (1 when the whole segment is free).
-  double free_fraction(const double* a, const double* b, double resolution_m, std::vector<double>& scratch) const {
-    const int n = edge_steps(a, b, resolution_m);
-    scratch.resize(chain.nq);
-    for (int k = 1; k <= n; ++k) {
-      const double t = (double)k / n;
-      for (int i = 0; i < chain.nq; ++i) scratch[i] = a[i] + t * (b[i] - a[i]);
-      if (!valid(scratch.data())) return (double)(k - 1) / n;
-    }
-    return 1.0;
-  }
-
   // Interior states of the straight segment a->b, checked in bisection order so that a
   // collision in the middle is found early. Endpoints are the caller's to check.
   bool edge_valid(const double* a, const double* b, double resolution_m, std::vector<double>& scratch) const {
