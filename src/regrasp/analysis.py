@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
 
+from .com_uncertainty import ComUncertaintySettings, reported_sigma, robust_high_quality, support_margin
 from .deadline import Deadline
 from .errors import InvalidArgumentError
 from .geometry import Transform
@@ -55,6 +56,9 @@ class AnalysisSettings:
         table-completed cloud (`grasps.pad_contact_points`) are both within the limit.
         Grasps shifted along the fingers press away from their origin, and the object
         turns about where it is held; False classifies by FORMATS.md's τ alone.
+    com_uncertainty: what a COM predictor's reported σ does (`regrasp.com_uncertainty`):
+        it sets the placements' (and the planner's slides') support margin and makes the
+        quality test cover a disc of COM positions. A predictor without σ changes nothing.
     """
 
     com: ComChoice = "geometric"
@@ -66,20 +70,25 @@ class AnalysisSettings:
     object_model: ObjectModelSettings = field(default_factory=ObjectModelSettings)
     antipodal: AntipodalSettings | None = None
     """Settings of the default grasp predictor; None: `AntipodalSettings(friction=object.friction)`."""
+    com_uncertainty: ComUncertaintySettings = field(default_factory=ComUncertaintySettings)
 
     def __post_init__(self) -> None:
         if self.com not in ("geometric", "oracle", "learned"):
             raise InvalidArgumentError("com", "must be 'geometric', 'learned' or 'oracle'", value=self.com)
         if not (np.isfinite(self.oracle_sigma_m) and self.oracle_sigma_m >= 0):
             raise InvalidArgumentError("oracle_sigma_m", "must be >= 0 m", value=self.oracle_sigma_m)
+        if not isinstance(self.com_uncertainty, ComUncertaintySettings):
+            raise InvalidArgumentError("com_uncertainty", "must be a ComUncertaintySettings",
+                                       value=type(self.com_uncertainty).__name__)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class GraspAnalysis:
     """The result: clouds, grasps (object frame), predicted COM, torques, placements.
 
-    `torques` are FORMATS.md's τ (about the closing axis through the grasp origin);
-    `high_quality` is the planner's verdict (see `AnalysisSettings.contact_aware_quality`).
+    `torques` are FORMATS.md's τ (about the closing axis through the grasp origin) for
+    the predicted COM; `high_quality` is the planner's verdict (see
+    `AnalysisSettings.contact_aware_quality` and `com_uncertainty`).
     """
 
     camera_pose: Transform
@@ -99,14 +108,27 @@ class GraspAnalysis:
     com_sigma_m: float | None = None
     """The COM predictor's own horizontal standard deviation (m), when it reports one
     (`LearnedComPredictor`: `last_estimate.horizontal_sigma_m`)."""
+    com_disc_radius_m: float = 0.0
+    """Radius (m) of the horizontal disc of COM positions over which every high-quality
+    grasp's torque stays within the limit (0: the point estimate alone; see
+    `regrasp.com_uncertainty`)."""
+    support_margin_m: float | None = None
+    """The slide support margin (m) the placements kept and the planner's slides keep:
+    derived from `com_sigma_m` when there is one, else the configured margin."""
 
     @property
     def effective_torques(self) -> np.ndarray:
         """(K,) the torque the quality test used: the larger of τ and the contact torque
         (τ alone where the pads touch nothing on the cloud; such a grasp is low-quality)."""
-        if self.contact_torques is None:
-            return self.torques
-        return np.where(np.isfinite(self.contact_torques), np.maximum(self.torques, self.contact_torques), self.torques)
+        return effective_torques(self.torques, self.contact_torques)
+
+
+def effective_torques(torques: np.ndarray, contact_tau: np.ndarray | None) -> np.ndarray:
+    """(K,) the larger of τ and the contact torque per grasp (τ alone without contact torques
+    or where the pads touch nothing)."""
+    if contact_tau is None:
+        return torques
+    return np.where(np.isfinite(contact_tau), np.maximum(torques, contact_tau), torques)
 
 
 def head_camera_pose(scene: Scene, target: np.ndarray, q: np.ndarray | None = None) -> Transform:
@@ -211,8 +233,7 @@ def analyze(scene: Scene, rng: np.random.Generator, *, settings: AnalysisSetting
     t = time.perf_counter()
     com_predictor = com_predictor or default_com_predictor(scene, settings, rng)
     com_world = np.asarray(com_predictor(object_cloud, plane), dtype=float)
-    estimate = getattr(com_predictor, "last_estimate", None)
-    com_sigma = float(estimate.horizontal_sigma_m) if hasattr(estimate, "horizontal_sigma_m") else None
+    com_sigma = reported_sigma(com_predictor)
     if com_world.shape != (3,) or not np.all(np.isfinite(com_world)):
         raise InvalidArgumentError("com_predictor", "must return a finite (3,) world point", value=com_world)
     com_object = world_to_object(com_world, start)
@@ -235,16 +256,24 @@ def analyze(scene: Scene, rng: np.random.Generator, *, settings: AnalysisSetting
         contact_tau = contact_torques(grasps.poses, np.concatenate(pads), com_object, obj.mass)
         high &= is_high_quality(np.minimum(contact_tau, 1e300), scene.gripper.max_holding_torque)
         timings["contact_s"] = time.perf_counter() - t
+    # an uncertain COM: high-quality only where the torque holds over its disc of likely positions
+    high, disc_radius = robust_high_quality(grasps.poses, effective_torques(torques, contact_tau), high, obj.mass,
+                                            scene.gripper.max_holding_torque, com_sigma, settings.com_uncertainty)
+    margin = support_margin(com_sigma, settings.placements.com_margin_m, settings.com_uncertainty)
 
     deadline.check("perception (placements)")
     t = time.perf_counter()
     footprint = footprint_from_cloud(object_cloud, plane)
-    placements = sample_placements(scene.spec, footprint, rng, settings=settings.placements, com_object=com_object)
+    placement_settings = (settings.placements if margin == settings.placements.com_margin_m
+                          else replace(settings.placements, com_margin_m=margin))
+    placements = sample_placements(scene.spec, footprint, rng, settings=placement_settings, com_object=com_object)
     timings["placements_s"] = time.perf_counter() - t
     log.info("grasp analysis: %d grasps (%d high-quality), COM %s (object frame), %d placements",
              len(grasps.poses), int(high.sum()), np.round(com_object, 4).tolist(), len(placements))
+    if com_sigma is not None and settings.com_uncertainty.use_sigma:
+        log.info("COM sigma %.4f m: quality over a %.4f m disc, support margin %.4f m", com_sigma, disc_radius, margin)
     return GraspAnalysis(camera_pose=camera_pose, scene_cloud=scene_cloud, object_cloud=object_cloud,
                          object_model=model, table_plane=plane, grasps=grasps,
                          com_object=com_object, mass_kg=obj.mass, torques=torques, high_quality=high,
                          placements=tuple(placements), timings_s=timings, contact_torques=contact_tau,
-                         com_sigma_m=com_sigma)
+                         com_sigma_m=com_sigma, com_disc_radius_m=disc_radius, support_margin_m=margin)

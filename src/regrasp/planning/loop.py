@@ -109,6 +109,8 @@ class Run:
         even in the middle of a stage the watchdog had to abandon."""
         self.activity = "perception"
         self.levels: list[Level] = []
+        self.support_margin_m = self.settings.support_margin_m
+        """The slides' support margin (m): the grasp analysis's, from the COM predictor's σ when it reports one."""
 
     def remaining(self) -> float:
         return self.deadline.remaining()
@@ -136,6 +138,12 @@ class Run:
         self.stats.update(com_estimate=[float(v) for v in analysis.com_object], mass=float(obj.mass),
                           grasps=int(len(analysis.grasps.poses)), high_quality_grasps=int(analysis.high_quality.sum()),
                           perception_time_s={k: round(v, 4) for k, v in analysis.timings_s.items()})
+        if analysis.support_margin_m is not None:
+            self.support_margin_m = analysis.support_margin_m
+        if analysis.com_sigma_m is not None:
+            self.stats.update(com_sigma_m=round(analysis.com_sigma_m, 5),
+                              com_disc_radius_m=round(analysis.com_disc_radius_m, 5),
+                              support_margin_m=round(self.support_margin_m, 5))
         self.say(f"grasp analysis: {len(analysis.grasps.poses)} grasps, {int(analysis.high_quality.sum())} high-quality")
         # A view that an obstacle cut short predicts nothing that can lift the object.
         hidden = occlusion(self.scene.spec, analysis.object_model, analysis.camera_pose)

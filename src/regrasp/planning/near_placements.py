@@ -61,7 +61,8 @@ def near_placements(scene: Scene, analysis: GraspAnalysis, settings: RegraspSett
         T[:2, 3] = com_new - (R[:2, :2] @ (com_world[:2] - start[:2, 3]))
         candidates.append(T)
     ok = placements_clear(np.array(candidates), footprint, spec.table, obstacles, com_object=analysis.com_object,
-                          com_margin_m=st.support_margin_m)
+                          com_margin_m=st.support_margin_m if analysis.support_margin_m is None
+                          else analysis.support_margin_m)
     return [c for c, keep in zip(candidates, ok) if keep][:n]
 
 

@@ -56,7 +56,7 @@ def refine(run: Run, mdp: TaskMdp, inter: IntersectionSet, action: Action) -> tu
                                   time_limit_s=limit, seed=seed)
     elif kind in (ActionKind.SLIDE, ActionKind.TRANSFER):
         # on a slide the table carries the object: the predicted COM stays over its top (inset)
-        support = (slide_support(run.scene.table, run.stats["com_estimate"], run.settings.support_margin_m)
+        support = (slide_support(run.scene.table, run.stats["com_estimate"], run.support_margin_m)
                    if kind is ActionKind.SLIDE else None)
         c = ManifoldConstraint.at(foliation.constraint_kind, run.scene.robot, run.data, start_q, grasp,
                                   support=support)
