@@ -108,6 +108,8 @@ class RegraspSettings:
     support_margin_m: a slide keeps the predicted centre of mass over the table top inset
         by this much (m), at every state, and near placements keep it there too; the
         default covers the geometric predictor's error (`placements.SUPPORT_MARGIN_M`).
+        A COM predictor that reports its σ replaces it with a margin from that σ
+        (`AnalysisSettings.com_uncertainty`, `regrasp.com_uncertainty`).
     max_slide_detour: a slide is a push across the table: one whose object travels more
         than this many times (its start-to-end distance + 5 cm) in the table plane is
         refused as a failed motion, and the task planner tries another way (the arm
