@@ -60,7 +60,8 @@ def row(scene: str, com: str, seed: int, report: Path) -> dict:
 def summarize(rows: list[dict]) -> dict:
     placed = [r for r in rows if r["status"] == "placed"]
     tilts = [r["max_tilt_in_hand_rad"] for r in rows if r.get("max_tilt_in_hand_rad") is not None]
-    errs = [r["goal_error_cm"] for r in rows if r.get("goal_error_cm") is not None]  # placed or missed
+    errs = [r["goal_error_cm"] for r in rows  # where it was put down: placed, or missed the goal
+            if r["status"] in ("placed", "missed") and r.get("goal_error_cm") is not None]
     return {"runs": len(rows), "placed": len(placed), "dropped": sum(bool(r.get("dropped")) for r in rows),
             "statuses": {s: sum(r["status"] == s for r in rows) for s in sorted({str(r["status"]) for r in rows})},
             "median_goal_error_cm": round(statistics.median(errs), 2) if errs else None,

@@ -13,7 +13,8 @@ centre of mass (`bench_planner.measure`): success = solved and verified, and
 Also per run: the σ, the quality disc's radius, the support margin, the high-quality
 grasp count and the lift grasp's true torque over the limit. Default scenes: the
 benchmark scenes and the shared sample scenes. The last line printed is the JSON summary;
-`--out` writes runs and summary to a file.
+`--out` writes runs and summary to a file; `--report FILE...` prints saved runs side by
+side (markdown).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import statistics
 import sys
 import time
 from dataclasses import asdict
@@ -62,6 +64,52 @@ def run_variant(scene: Scene, seed: int, com: str, variant: str, time_limit_s: f
             "true_torque_over_limit_ratio": true_torque_ratio(scene, plan) if run.status == "solved" else None}
 
 
+def _cell(r: dict | None) -> str:
+    if r is None:
+        return "-"
+    if not r.get("success"):
+        return r["status"]
+    mark = " τ!" if r.get("true_torque_over_limit") else ""
+    return f"{r.get('true_torque_over_limit_ratio')}{mark}"
+
+
+def report(files: list[Path]) -> str:
+    """A markdown table of saved runs (`--out` files), point vs sigma side by side: per scene
+    and seed the lift grasp's true torque over the limit (τ!: over it) or the status, then
+    the totals and the paired median of true/limit over the plans both variants solved."""
+    runs = [r for f in files for r in json.loads(f.read_text())["runs"]]
+    seeds = sorted({r["seed"] for r in runs})
+    by = {(r["scene"], r["seed"], r["variant"]): r for r in runs}
+    scenes = list(dict.fromkeys(r["scene"] for r in runs))
+    head = " | ".join(f"s{s} point | s{s} sigma" for s in seeds)
+    lines = [f"| scene | σ (cm) | margin point / sigma (cm) | {head} |",
+             "|---|---:|---:|" + "---:|" * (2 * len(seeds))]
+    for sc in scenes:
+        any_sigma = next((by[(sc, s, "sigma")] for s in seeds if (sc, s, "sigma") in by), {})
+        sigma = any_sigma.get("com_sigma_m")
+        margin = any_sigma.get("support_margin_m")
+        cells = " | ".join(f"{_cell(by.get((sc, s, 'point')))} | {_cell(by.get((sc, s, 'sigma')))}" for s in seeds)
+        lines.append(f"| {sc} | {'-' if sigma is None else round(100 * sigma, 2)} | 9 / "
+                     f"{'-' if margin is None else round(100 * margin, 1)} | {cells} |")
+    lines.append("")
+    for v in VARIANTS:
+        mine = [r for r in runs if r["variant"] == v]
+        ok = [r for r in mine if r.get("success")]
+        statuses = {st: sum(r["status"] == st for r in mine) for st in sorted({r["status"] for r in mine})}
+        lines.append(f"- {v}: verified {len(ok)}/{len(mine)}, lift truly over the limit (τ!) "
+                     f"{sum(bool(r.get('true_torque_over_limit')) for r in ok)}, statuses {statuses}")
+    ratio = "true_torque_over_limit_ratio"
+    pairs = [(by[(sc, s, "point")].get(ratio), by[(sc, s, "sigma")].get(ratio))
+             for sc in scenes for s in seeds if (sc, s, "point") in by and (sc, s, "sigma") in by]
+    both = [(p, q) for p, q in pairs if p is not None and q is not None]
+    if both:
+        lines.append(f"- plans both solved: {len(both)}; median true torque / limit point "
+                     f"{statistics.median(p for p, _ in both):.3f}, sigma {statistics.median(q for _, q in both):.3f}; "
+                     f"lower with sigma in {sum(q < p - 1e-3 for p, q in both)}, higher in "
+                     f"{sum(q > p + 1e-3 for p, q in both)}")
+    return "\n".join(lines) + "\n"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", default=f"{ROOT / 'scenes'},{SAMPLES / 'scenes'}")
@@ -70,7 +118,12 @@ def main() -> None:
     parser.add_argument("--com", choices=("learned", "geometric", "oracle"), default="learned")
     parser.add_argument("--time-limit", type=float, default=60.0)
     parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--report", type=Path, nargs="+", default=None,
+                        help="print the side-by-side table of saved --out files, run nothing")
     args = parser.parse_args()
+    if args.report:
+        print(report(args.report), end="")
+        return
     logging.basicConfig(level=logging.WARNING)
     files = scene_files(args.scenes)
     if not files:
