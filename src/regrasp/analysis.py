@@ -272,6 +272,11 @@ def analyze(scene: Scene, rng: np.random.Generator, *, settings: AnalysisSetting
              len(grasps.poses), int(high.sum()), np.round(com_object, 4).tolist(), len(placements))
     if com_sigma is not None and settings.com_uncertainty.use_sigma:
         log.info("COM sigma %.4f m: quality over a %.4f m disc, support margin %.4f m", com_sigma, disc_radius, margin)
+        if disc_radius < settings.com_uncertainty.quality_k * com_sigma:
+            log.warning("%s: fewer than %d grasps hold over the %.3f m disc the COM sigma asks for; the %d most "
+                        "robust are kept (they hold within %.3f m of the predicted COM): a lift may still swing",
+                        obj.name, settings.com_uncertainty.min_high_quality,
+                        settings.com_uncertainty.quality_k * com_sigma, int(high.sum()), disc_radius)
     return GraspAnalysis(camera_pose=camera_pose, scene_cloud=scene_cloud, object_cloud=object_cloud,
                          object_model=model, table_plane=plane, grasps=grasps,
                          com_object=com_object, mass_kg=obj.mass, torques=torques, high_quality=high,
