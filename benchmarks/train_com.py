@@ -61,6 +61,7 @@ def main() -> None:
     parser.add_argument("--cache", type=Path, default=Path("/tmp/regrasp-com-data2"))
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--epochs", type=int, default=None, help="default: TrainSettings().epochs")
+    parser.add_argument("--seed", type=int, default=None, help="training seed (default: TrainSettings().seed)")
     parser.add_argument("--point-widths", type=str, default=None, help="e.g. 32,64,128 (default: TrainSettings)")
     parser.add_argument("--head-widths", type=str, default=None, help="e.g. 64,32 (default: TrainSettings)")
     parser.add_argument("--weights", type=Path, default=ROOT / "src/regrasp/data/com_net.npz")
@@ -72,7 +73,7 @@ def main() -> None:
     else:
         from regrasp.learning.train import TrainSettings, train_and_export  # noqa: PLC0415 - needs torch
 
-        chosen = {"epochs": args.epochs,
+        chosen = {"epochs": args.epochs, "seed": args.seed,
                   "point_widths": None if args.point_widths is None else tuple(int(w) for w in args.point_widths.split(",")),
                   "head_widths": None if args.head_widths is None else tuple(int(w) for w in args.head_widths.split(","))}
         settings = TrainSettings(**{k: v for k, v in chosen.items() if v is not None})
