@@ -100,7 +100,7 @@ def run_one(name: str, seed: int, method: str, *, time_limit_s: float, hold_s: f
                    or "time limit" in (report.reason or ""),
                    observed_jumps=report.stats.get("observed_jumps", []))
         if report.executed.segments and report.executed.status.value == "solved":
-            out.update(_checked(spec, report.executed, check_plan, set(out["observed_jumps"])))
+            out.update(_checked(spec, report.executed, check_plan))
     if robot.hold_test is not None:
         h = robot.hold_test
         out["hold"] = {k: (round(float(v), 7) if not isinstance(v, bool) else v) for k, v in h.items()}
@@ -123,14 +123,14 @@ def _run_and_write(job: tuple) -> dict:
     return row
 
 
-def _checked(spec, plan, check_plan, jumps: set[int] = frozenset()) -> dict:
+def _checked(spec, plan, check_plan) -> dict:
     """The commanded plan's check: verdict, codes and the first violations (so a failure can be
-    read); `check_ok_but_observed` when every violation lies on a segment whose object pose a
-    look moved off the plan (an observed slip that led to a re-plan, which the issue allows)."""
+    read), and the segments where `check` found an observed jump (a slip a look saw, after
+    which the loop re-planned: allowed, reported, not a violation)."""
     report = check_plan(spec, plan)
     return {"check_ok": report.ok, "check_codes": sorted(report.codes),
             "check_violations": [str(v) for v in report.violations[:5]],
-            "check_ok_but_observed": (not report.ok) and all(v.segment_index in jumps for v in report.violations)}
+            "check_observed_jumps": list(report.observed_jumps)}
 
 
 def _floor_note(r: dict) -> str:
@@ -178,11 +178,12 @@ def summarize(out_dir: Path) -> str:
         errors = sum(1 for r in rs if "error" in r)
         cut = sum(1 for r in rs if r.get("cut_short"))
         failed = [r for r in rs if r.get("check_ok") is False]
-        observed = sum(1 for r in failed if r.get("check_ok_but_observed"))
-        codes = sorted({c for r in failed if not r.get("check_ok_but_observed") for c in r.get("check_codes", [])})
+        observed = sum(1 for r in rs if r.get("check_observed_jumps"))
+        codes = sorted({c for r in failed for c in r.get("check_codes", [])})
         lines.append(f"- {m}: {len(rs)} runs, {lifted} lifted, {placed} placed at the goal (≤ 1 cm), {dropped} dropped, "
                      f"{cut} cut short by the planning budget; {len(failed)} executed plans fail `check`"
-                     + (f" ({observed} only where a look saw a slip and re-planned)" if observed else "")
+                     + (f"; {observed} pass it with an observed jump (a slip a look saw, then a re-plan)"
+                        if observed else "")
                      + (f", codes {', '.join(codes)}" if codes else "") + (f", {errors} errors" if errors else ""))
     floors = [float(r["hold"]["noise_floor_rad"]) for r in rows if "hold" in r]
     still = [f for f in floors if f < MOVING_FLOOR_RAD]

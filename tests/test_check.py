@@ -416,3 +416,51 @@ def test_every_code_is_documented():
 
     for code in VIOLATION_CODES:
         assert f"``{code}``" in check.__doc__
+
+
+# ----------------------------------------------------------------------------- observed jumps
+
+
+def _jumped_release(pick: Pick, shift: Transform = translation(dx=0.008)) -> list[Segment]:
+    """The pick and place, with the release's object pose where a look saw the object after
+    the place: 8 mm off where the hand left it (beyond the 5 mm bookkeeping, inside the goal)."""
+    segments = _pick_segments(pick)
+    release = segments[-1]
+    return segments[:-1] + [dataclasses.replace(release, object_pose=shift @ release.object_pose)]
+
+
+def test_an_unexplained_jump_of_the_object_is_a_violation(pick):
+    report = pick.check(_plan(pick.spec, _jumped_release(pick), STATS))
+    assert report.codes == {"object_pose_mismatch", "grasp_not_reached"}
+    assert {v.segment_index for v in report.violations} == {3} and report.observed_jumps == ()
+
+
+def test_a_jump_the_plan_lists_as_observed_is_reported_not_a_violation(pick):
+    report = pick.check(_plan(pick.spec, _jumped_release(pick), {**STATS, "observed_jumps": [3]}))
+    assert report.ok, report.format()
+    assert report.observed_jumps == (3,)
+    (jump,) = [i for i in report.infos if i.code == "observed_jump"]
+    assert jump.segment_index == 3 and jump.value == pytest.approx(0.008, abs=5e-4)
+    assert "1 observed jump(s) at segment(s) 3, allowed" in report.format()
+
+
+def test_a_listed_jump_on_the_wrong_segment_explains_nothing(pick):
+    report = pick.check(_plan(pick.spec, _jumped_release(pick), {**STATS, "observed_jumps": [2]}))  # the place
+    assert report.codes == {"object_pose_mismatch", "grasp_not_reached"} and report.observed_jumps == ()
+
+
+def test_a_listed_jump_does_not_excuse_a_hand_that_moved(pick):
+    """At an observed jump the hand must still hold the grasp where the previous segment left
+    the object: here the release's grasp is another one, so the hand is off both poses."""
+    segments = _jumped_release(pick)
+    other = translation(dx=0.02) @ GRASP
+    segments[-1] = dataclasses.replace(segments[-1], grasp=other)
+    report = pick.check(_plan(pick.spec, segments, {**STATS, "observed_jumps": [3]}))
+    assert "grasp_not_reached" in report.codes and report.observed_jumps == (3,)
+    assert "an observed jump moved object_pose" in report.by_code("grasp_not_reached")[0].message
+
+
+@pytest.mark.parametrize("bad", ["3", [4], [-1], [True], [1.0], {"3": 1}])
+def test_malformed_observed_jumps_are_refused(pick, bad):
+    with pytest.raises(SceneError, match="/stats/observed_jumps"):
+        pick.check(_plan(pick.spec, _jumped_release(pick), {**STATS, "observed_jumps": bad}))

@@ -177,5 +177,5 @@ def test_an_object_turned_by_the_closing_fingers_is_seen_where_it_lands_and_repl
     assert np.linalg.norm(final[:2, 3] - spec.object.goal[:2, 3]) <= GOAL_TOLERANCE_M
     jumps = report.stats["observed_jumps"]
     assert jumps == [first_release]  # the release carries the pose the camera saw, 8° off the goal
-    problems = check_plan(spec, report.executed).violations
-    assert all(v.segment_index in jumps for v in problems), [str(v) for v in problems]
+    checked = check_plan(spec, report.executed)  # the seen slip is reported as such, not as a violation
+    assert checked.ok and checked.observed_jumps == tuple(jumps), checked.format()

@@ -61,7 +61,13 @@ Violation codes (stable; a test or a CI gate may match on them):
 `Info` records (not violations): ``true_torque`` — the torque each off-table grasp really
 carries about its closing axis with the true centre of mass (how perception error shows),
 ``true_torque_over_limit`` when that exceeds the limit, ``not_checked`` when only the
-structure of the plan could be checked.
+structure of the plan could be checked, ``observed_jump`` — the object is not where the
+previous segment left it, at the first waypoint of a release that the plan's
+`stats.observed_jumps` lists: a camera saw it there (a slip in the hand or on the table)
+and the loop planned again from where it was seen (`regrasp.execution`). That jump's
+``object_pose_mismatch`` and ``grasp_not_reached`` at waypoint 0 are explained, not
+violations; a jump the plan does not list, or one listed on a segment that is not a
+release, still is one.
 """
 
 from __future__ import annotations
@@ -145,10 +151,13 @@ VIOLATION_CODES: tuple[str, ...] = (
 )
 """Every code a `Violation` can carry (see the module docstring)."""
 
-INFO_CODES: tuple[str, ...] = ("not_checked", "true_torque", "true_torque_over_limit", "scene_name")
+INFO_CODES: tuple[str, ...] = ("not_checked", "true_torque", "true_torque_over_limit", "scene_name", "observed_jump")
 """Every code an `Info` can carry. ``scene_name``: the plan names another scene (a plan
 made from a camera's observation of a scene names the observed file; its geometry is
 what is checked, against this scene)."""
+
+JUMP_CODES = frozenset({"object_pose_mismatch", "grasp_not_reached"})
+"""The violations an observed jump explains, at waypoint 0 of the release a look moved."""
 
 ACTION_MODE: Mapping[str, tuple[str, bool]] = {k.value: (k.mode.value, k.holding) for k in ActionKind}
 """The mode and `holding` value each action belongs to (FORMATS.md, "Plan")."""
@@ -255,6 +264,9 @@ class CheckReport:
     violations: tuple[Violation, ...] = ()
     infos: tuple[Info, ...] = ()
     segments: tuple[SegmentSummary, ...] = ()
+    observed_jumps: tuple[int, ...] = ()
+    """Segments where the object jumped because a look saw it elsewhere and the plan says so
+    (`stats.observed_jumps`): reported as ``observed_jump`` infos, not as violations."""
 
     @property
     def ok(self) -> bool:
@@ -273,6 +285,9 @@ class CheckReport:
     def format(self) -> str:
         """A human-readable report: verdict, segments, violations, infos."""
         verdict = "OK" if self.ok else f"{len(self.violations)} violation(s)"
+        if self.observed_jumps:
+            verdict += (f" ({len(self.observed_jumps)} observed jump(s) at segment(s) "
+                        f"{', '.join(map(str, self.observed_jumps))}, allowed)")
         lines = [f"plan for scene {self.scene!r} ({self.status.value}): {verdict}"]
         if self.segments:
             lines.append("segments:")
@@ -400,6 +415,7 @@ class _Report:
 
     violations: list[Violation] = field(default_factory=list)
     infos: list[Info] = field(default_factory=list)
+    jumps: list[int] = field(default_factory=list)
     _index: dict[tuple[str, int | None], int] = field(default_factory=dict)
 
     def add(self, code: str, segment: int | None, waypoint: int | None, message: str) -> None:
@@ -423,7 +439,7 @@ class _Report:
         ordered = sorted(self.violations, key=lambda v: (-1 if v.segment_index is None else v.segment_index,
                                                          VIOLATION_CODES.index(v.code)))
         return CheckReport(scene=spec.name, status=plan.status, checked=checked, violations=tuple(ordered),
-                           infos=tuple(self.infos), segments=summaries)
+                           infos=tuple(self.infos), segments=summaries, observed_jumps=tuple(self.jumps))
 
 
 # ----------------------------------------------------------------------------- pose helpers
@@ -523,6 +539,7 @@ class _PlanChecker:
         self.table_distance = _TableDistance(spec)
         self.com_true = _true_com(spec)
         self.com_support = self._support_com()
+        self.listed_jumps = _stat_jumps(plan)
         self.unsupported: dict[int, int] = {}
         self.segs = [self._with_poses(i, s) for i, s in enumerate(plan.segments)]
         self.summaries: list[SegmentSummary] = []
@@ -616,11 +633,21 @@ class _PlanChecker:
             before = start if s.index == 0 else self.segs[s.index - 1].poses[-1]
             what = "the object's start pose" if s.index == 0 else f"where segment {s.index - 1} left it"
             d, a = _pose_error(before, s.poses[0])
-            if d > POSE_TOL_M or a > POSE_TOL_RAD:
+            if (d > POSE_TOL_M or a > POSE_TOL_RAD) and self._observed_jump(s):
+                self.report.jumps.append(s.index)
+                self.report.info("observed_jump", s.index, f"object_pose {_describe(s.poses[0])} is {d * 1000:.1f} mm "
+                                 f"and {math.degrees(a):.2f}° from {what} {_describe(before)}: a look saw it there "
+                                 "and the plan went on from it (stats.observed_jumps)", value=d)
+            elif d > POSE_TOL_M or a > POSE_TOL_RAD:
                 source = "object_pose" if not s.segment.holding else "the object in the hand (FK)"
                 self.add("object_pose_mismatch", s.index, 0, f"{source} {_describe(s.poses[0])} is {d * 1000:.1f} mm "
                          f"and {math.degrees(a):.2f}° from {what} {_describe(before)} "
                          f"(allowed {POSE_TOL_M * 1000:g} mm, {math.degrees(POSE_TOL_RAD):g}°)")
+
+    def _observed_jump(self, s: _Seg) -> bool:
+        """Whether the plan lists `s` as a release whose object pose a look moved (the
+        loop writes a jump only there: after a slide, or where the object landed)."""
+        return s.index in self.listed_jumps and s.action == ActionKind.RELEASE and not s.segment.holding
 
     def _check_grasps(self) -> None:
         """The hand reaches the grasp it approaches, holds that grasp, and releases it."""
@@ -631,10 +658,16 @@ class _PlanChecker:
             if seg.action in (ActionKind.APPROACH, ActionKind.RELEASE):
                 k = len(s.path) - 1 if seg.action == ActionKind.APPROACH else 0
                 hand = object_pose(self.robot, self.data, s.path[k], seg.grasp)
-                d, a = _pose_error(seg.object_pose, hand)
+                # at an observed jump the hand still holds the grasp where the object was
+                # before the look moved it; it must be there
+                jumped = k == 0 and s.index in self.report.jumps
+                expected = self.segs[s.index - 1].poses[-1] if jumped else seg.object_pose
+                d, a = _pose_error(expected, hand)
                 if d > POSE_TOL_M or a > POSE_TOL_RAD:
                     self.add("grasp_not_reached", s.index, k, f"the hand at this waypoint would hold the object at "
-                             f"{_describe(hand)}, {d * 1000:.1f} mm and {math.degrees(a):.2f}° from object_pose")
+                             f"{_describe(hand)}, {d * 1000:.1f} mm and {math.degrees(a):.2f}° from "
+                             + (f"where segment {s.index - 1} left it (an observed jump moved object_pose)" if jumped
+                                else "object_pose"))
             if s.index == 0:
                 continue
             prev = self.segs[s.index - 1].segment
@@ -980,11 +1013,25 @@ def _true_com(spec: SceneSpec) -> np.ndarray:
 
 
 def _validate_stats(plan: Plan) -> None:
-    """Refuse a malformed `stats.com_estimate` or `stats.mass` at entry, before any check runs."""
+    """Refuse a malformed `stats.com_estimate`, `stats.mass` or `stats.observed_jumps` at
+    entry, before any check runs."""
     if plan.stats.get("com_estimate") is not None:
         _stat_vector(plan.stats["com_estimate"], "/stats/com_estimate")
     if plan.stats.get("mass") is not None:
         _stat_mass(plan.stats["mass"], "/stats/mass")
+    _stat_jumps(plan)
+
+
+def _stat_jumps(plan: Plan) -> frozenset[int]:
+    """`stats.observed_jumps`: indices of executed segments (a run report's plan)."""
+    value = plan.stats.get("observed_jumps")
+    if value is None:
+        return frozenset()
+    n = len(plan.segments)
+    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Sequence) or not all(
+            isinstance(i, int) and not isinstance(i, bool) and 0 <= i < n for i in value):
+        raise SceneError("/stats/observed_jumps", f"must be a list of segment indices in [0, {n})", value=value)
+    return frozenset(value)
 
 
 def _stat_vector(value: Any, pointer: str) -> np.ndarray:

@@ -10,6 +10,12 @@ fingers open and the object resting at `object.start`, then, segment by segment:
   each pad's contact sphere is put on its patch's centre with the friction the patch
   gives, and the fingers squeeze with `gripper.force` (`CLOSE_S` ramp, `HOLD_S` hold);
 - where `holding` turns false (before a release) the fingers open (`OPEN_S`);
+- a place is guarded: the moment the held object touches the table the arm holds still,
+  the fingers open there, and the arm goes on along the place with the hand open. A
+  rigid place would drive the hand on to the planned height; an object that hangs even
+  slightly lower in the hand than planned (turned a little on the way: the far end of a
+  28 cm hammer handle sits 1 cm lower at 0.04 rad) then meets the table first and is
+  pried round in the grip (0.43 rad measured on rearrange-hammer-far);
 - the gripper phases take extra time, during which the arm holds still.
 
 Nothing moves the object but the physics: the table's friction while it slides, the
@@ -148,6 +154,10 @@ class PhysicsRun:
         self.grip_point: np.ndarray | None = None
         self.seg_tilt = 0.0
         self.seg_slip = 0.0
+        self.max_slip = 0.0
+        """Largest slip (m) of the grasp point in the hand over the run (`observe_hand`)."""
+        self.let_go_early = False
+        """A guarded place opened the fingers where the object touched the table."""
 
     # ---- stepping
 
@@ -191,6 +201,18 @@ class PhysicsRun:
             self.seg_tilt = max(self.seg_tilt, rotation_angle(self.tilt_reference[:3, :3].T @ rel[:3, :3]))
         p = T_o[:3, :3] @ self.grip_point + T_o[:3, 3]
         self.seg_slip = max(self.seg_slip, float(np.linalg.norm(p - T_g[:3, 3])))
+        self.max_slip = max(self.max_slip, self.seg_slip)
+
+    def touches_table(self) -> bool:
+        """Whether the object is in contact with the table top now."""
+        d, m = self.data, self.model
+        table, obj = self.fm.table_geom, self.fm.object_body
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if (g1 == table and m.geom_bodyid[g2] == obj) or (g2 == table and m.geom_bodyid[g1] == obj):
+                return True
+        return False
 
     def in_hand(self) -> Transform:
         """The object's pose in the gripper frame now."""
@@ -225,7 +247,15 @@ class PhysicsRun:
 
     def place_pads(self) -> tuple[PadPatch | None, PadPatch | None]:
         """Find each pad's patch on the object and put its contact sphere there, with the
-        patch's friction: μ, μ·torsion_arm, rolling_arm (`PadPatch`)."""
+        patch's friction: μ, μ·torsion_arm, rolling_arm (`PadPatch`).
+
+        When both pads find a patch, both spheres go to the mean of the two centroids, on
+        one line along the closing axis (the finger frames are parallel): two rigid pads
+        squeezing a body press along one line, since pressure shifts within each patch
+        until they do. A sphere at each patch's own centroid instead makes the squeeze a
+        couple, force x offset: 100 N x 3 mm = 0.3 N·m on rearrange-hammer-far's handle, more
+        than the hammer's weight puts on the grasp, and it rocked the hammer out of the grip
+        during a carry."""
         from .hold import GRIPPER, PAD_CENTER_X_M, PAD_SIZE_M  # noqa: PLC0415
 
         self.mj.mj_forward(self.model, self.data)
@@ -244,19 +274,26 @@ class PhysicsRun:
             patch = contact_patch(self.model, self.data, face, inward, grid, geomgroup=group, max_depth_m=opening,
                                   tolerance_m=PATCH_TOLERANCE_M)
             found.append(patch)
-            pad = self.fm.pads[k]
+        centres = [np.asarray(p.centroid, dtype=float) for p in found if p is not None]
+        common = np.mean(centres, axis=0) if len(centres) == 2 else None
+        for k, patch in enumerate(found):
             if patch is None:
                 continue
+            pad = self.fm.pads[k]
+            x, z = patch.centroid if common is None else common
             y = PAD_FACE_Y_M[k] + (PAD_RADIUS_M if k == 0 else -PAD_RADIUS_M)
-            self.model.geom_pos[pad] = (patch.centroid[0], y, patch.centroid[1])
+            self.model.geom_pos[pad] = (x, y, z)
             self.model.geom_friction[pad] = (mu, mu * patch.torsion_arm_m, patch.rolling_arm_m)
         self.mj.mj_forward(self.model, self.data)
         return found[0], found[1]
 
     # ---- a segment
 
-    def track(self, path: np.ndarray, times: np.ndarray) -> None:
-        """Follow `path` at `times` (absolute plan times; the simulation clock runs apart)."""
+    def track(self, path: np.ndarray, times: np.ndarray, *, guarded: bool = False) -> None:
+        """Follow `path` at `times` (absolute plan times; the simulation clock runs apart).
+
+        `guarded` (a held place): at the object's first touch of the table the arm holds
+        still, the fingers open (`let_go`), and the rest of the path is followed open."""
         t0 = float(times[0])
         n = int(math.ceil((float(times[-1]) - t0) / self.dt))
         dq = np.diff(path, axis=0)
@@ -271,7 +308,17 @@ class PhysicsRun:
                 s = 0.0 if dt[i] <= 0 else min(1.0, (t - times[i]) / dt[i])
                 self.command(path[i] + s * dq[i], vel[i])
             self.step()
+            if guarded and not self.let_go_early and self.touches_table():
+                self.let_go()
         self.command(np.asarray(path[-1], dtype=float), np.zeros(path.shape[1]))
+
+    def let_go(self) -> None:
+        """Open the fingers where the arm is now (it holds still meanwhile): the object is
+        set down where it touched, not pushed through the grip to the planned height."""
+        self.observe_hand()  # the last look at it in the hand
+        self.let_go_early = True
+        self.grip_point = self.tilt_reference = None
+        self.open()
 
 
 def simulate_plan(spec: SceneSpec, plan: Plan, *, fetch_model: FetchModel | None = None) -> SimulationResult:
@@ -302,15 +349,18 @@ def simulate_plan(spec: SceneSpec, plan: Plan, *, fetch_model: FetchModel | None
             run.grip_point = invert(run.object_pose())[:3, :] @ np.append(run.gripper_pose()[:3, 3], 1.0)
             run.tilt_reference = run.in_hand()
         elif holding and not seg.holding:
-            run.open()
+            if not run.let_go_early:
+                run.open()
             run.grip_point = run.tilt_reference = None
+            run.let_go_early = False
         holding = seg.holding
         if seg.action == "lift":
             run.tilt_reference = run.in_hand()  # ΔR counts from where the object sat as the lift began
         start = run.object_pose()
         run.seg_error = np.zeros(len(fm.joint_names))
         run.seg_tilt = run.seg_slip = 0.0
-        run.track(np.asarray(seg.path, dtype=float), np.asarray(seg.time_from_start, dtype=float))
+        run.track(np.asarray(seg.path, dtype=float), np.asarray(seg.time_from_start, dtype=float),
+                  guarded=holding and seg.action == ActionKind.PLACE)
         if seg.action in OFF_TABLE_ACTIONS:
             max_tilt = max(max_tilt, run.seg_tilt)
         dropped = dropped or (holding and run.seg_slip > DROP_SLIP_M)

@@ -8,7 +8,9 @@ every slide. This robot executes each commanded segment in one continuing MuJoCo
   `regrasp.timing.time_path`, rest to rest) and the arm's servos track it;
 - where a segment starts holding, the fingers close with `gripper.force` on the object
   wherever it really is (pads placed on their contact patches); where holding ends, they
-  open; nothing else moves the object: slides drag it against the table's friction;
+  open; a place is guarded (`regrasp.sim.execute`): the fingers open where the object
+  first touches the table; nothing else moves the object: slides drag it against the
+  table's friction;
 - after a release the object is let settle, so the camera sees it at rest;
 - `observe(q)` renders the head camera on the true parts at the object's simulated pose
   (`regrasp.analysis.observe`), so a slip shows up in the next view.
@@ -113,6 +115,11 @@ class PhysicsSimulation:
     def in_hand_tilt_rad(self) -> float:
         return float(self._tilt)
 
+    def max_slip_in_hand_m(self) -> float:
+        """Largest distance (m) the object point that sat between the pads moved in the hand
+        while held, over the run (3 cm counts as dropped)."""
+        return float(self._run.max_slip)
+
     def dropped(self) -> bool:
         com_z = float(self._run.data.xipos[self._fm.object_body][2])
         return bool(self._dropped or com_z < self.spec.table.top_height - 0.02)
@@ -214,15 +221,17 @@ class PhysicsSimulation:
             run.grip_point = invert(run.object_pose())[:3, :] @ np.append(run.gripper_pose()[:3, 3], 1.0)
             run.tilt_reference = run.in_hand()
         elif self._holding and not segment.holding:
-            run.open()
+            if not run.let_go_early:  # a guarded place may have opened them already
+                run.open()
             run.grip_point = run.tilt_reference = None
+            run.let_go_early = False
         self._holding = bool(segment.holding)
         if segment.action == "lift":
             run.tilt_reference = run.in_hand()
         run.seg_error = np.zeros(len(self._fm.joint_names))
         run.seg_tilt = run.seg_slip = 0.0
         began = float(run.data.time)
-        run.track(path, times)
+        run.track(path, times, guarded=self._holding and segment.action == "place")
         if segment.action in OFF_TABLE_ACTIONS:
             self._tilt = max(self._tilt, run.seg_tilt)
         if self._holding and run.seg_slip > DROP_SLIP_M:
