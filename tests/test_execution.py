@@ -179,3 +179,54 @@ def test_an_object_turned_by_the_closing_fingers_is_seen_where_it_lands_and_repl
     assert jumps == [first_release]  # the release carries the pose the camera saw, 8° off the goal
     checked = check_plan(spec, report.executed)  # the seen slip is reported as such, not as a violation
     assert checked.ok and checked.observed_jumps == tuple(jumps), checked.format()
+
+
+def _turned(pose: np.ndarray, yaw_rad: float, shift_xy: tuple[float, float]) -> np.ndarray:
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    out = pose.copy()
+    out[:3, :3] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ pose[:3, :3]
+    out[:2, 3] += shift_xy
+    return out
+
+
+@pytest.mark.slow
+def test_a_look_at_an_object_turned_far_from_the_plan_finds_where_it_is():
+    """A slip that turns the hammer 170° (the slide lost it in the hand) is beyond the
+    registration's near search, which fits it half off the model; the wide search finds it."""
+    from regrasp.execution import _model, _offset, _register_on_table
+    from regrasp.perception import table_plane_from_spec
+    from regrasp.perception.registration import register_planar
+
+    spec = load_scene(shared_path("scenes", "rearrange-hammer-far.json"))
+    robot = RigidSimulation(spec, seed=0)
+    q = robot.scene.q_init.copy()
+    expected = spec.object.start.copy()
+    model = _model(spec, robot.observe(q), expected, table_plane_from_spec(spec.table), ORACLE)
+    truth = _turned(expected, math.radians(170.0), (0.0, -0.04))
+    robot._pose = truth
+    view = robot.observe(q)
+    near = register_planar(model, view.points, expected)
+    assert near.inlier_fraction < 0.9 and _offset(near.pose, truth)[0] > 0.01
+    fit = _register_on_table(model, view, expected)
+    shift, turn = _offset(fit.pose, truth)
+    assert shift < 0.005 and turn < math.radians(2.0) and fit.inlier_fraction > 0.95
+
+
+def test_the_goal_error_is_the_yaw_from_the_goal_not_a_roll_about_the_objects_axis():
+    """FORMATS: `goal_error` is the distance and the yaw from the goal. A microphone that
+    rolled 0.2 rad about its own axis as it was set down lies at the goal all the same."""
+    from regrasp.execution import _report
+
+    spec = load_scene(shared_path("scenes", "direct-can.json"))
+
+    class Rolled:
+        def true_object_pose(self):
+            c, s = math.cos(0.2), math.sin(0.2)
+            pose = spec.object.goal.copy()
+            pose[:3, :3] = pose[:3, :3] @ np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+            return pose
+
+    names = RigidSimulation(spec).scene.robot.planning_joints
+    report = _report(spec, Rolled(), None, [], [], 1, spec.object.goal, None, None, names, [])
+    assert report.goal_error["yaw_rad"] == pytest.approx(0.0, abs=1e-9)
+    assert report.goal_error["xyz_m"] == pytest.approx(0.0, abs=1e-9)

@@ -32,7 +32,7 @@ import numpy as np
 
 from .errors import InvalidArgumentError
 from .foliation.manifolds import ActionKind
-from .geometry import Transform, invert, rotation_angle
+from .geometry import Transform, invert, rotation_angle, wrap_angle, yaw_of
 from .kinematics import grasp_pose
 from .perception.object_model import build_object_model
 from .perception import ComPredictor, GraspPredictor, PointCloud, table_plane_from_spec
@@ -57,6 +57,17 @@ ACCEPT_RAD = math.radians(2.0)
 """... and within this angle (rad)."""
 MIN_VIEW_POINTS = 50
 """Fewest object points a look in the hand or at the goal registers (fewer: not judged)."""
+WIDE_SEARCH_BELOW = 0.9
+"""A look on the table whose registration puts fewer of its points on the model than this
+share was fitted near a pose the object no longer has (a slip that turned it further than
+the registration's starts reach): it is registered again from starts all the way round."""
+WIDE_SEARCH_YAWS_RAD: tuple[float, ...] = tuple(math.radians(d) for d in range(30, 360, 30))
+"""Turns (about the view's centre) of the expected pose that the wide search starts from."""
+WIDE_SEARCH_POINTS = 300
+"""About this many of the view's points take part in the wide search's starts (each start
+is a whole registration); the best is then refined on the whole view."""
+WIDE_TIE_FRACTION = 0.01
+"""A wide-search fit must explain this much more of the view to replace the near one."""
 
 
 class RunStatus:
@@ -210,7 +221,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             observations += 1
             # from the plan's pose and from where the look in the hand said it would land: the
             # better fit wins (a look in the air is rougher than one on the table)
-            fits = [f for f in (_register(model, last, start) for start in (segment.object_pose, landing)
+            fits = [f for f in (_register(model, last, start, on_table=True) for start in (segment.object_pose, landing)
                                 if start is not None) if f is not None]
             fit = min(fits, key=lambda f: f.rms_m).pose if fits else None
             miss = _offset(fit, segment.object_pose) if fit is not None else (0.0, 0.0)
@@ -232,7 +243,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
         model = reference_model()
         view = _observation(robot, q)
         observations += 1
-        fit = register_planar(model, view.points, expected).pose
+        fit = _register_on_table(model, view, expected).pose
         shift, turn = _offset(fit, expected)
         on_plan = shift <= ACCEPT_M and turn <= ACCEPT_RAD
         pose = expected.copy() if on_plan else fit
@@ -252,12 +263,44 @@ def _model(spec: SceneSpec, view: ObjectObservation, pose: Transform, plane, set
                               friction=spec.object.friction, settings=settings.analysis.object_model)
 
 
-def _register(model, view: ObjectObservation, initial: Transform):
-    """The registration (`PlanarFit`) of the object in `view`, or None when the camera sees
-    too little of it to tell (it fell out of view)."""
+def _register(model, view: ObjectObservation, initial: Transform, *, on_table: bool = False):
+    """The registration (`PlanarFit`) of the object in `view` (`_register_on_table` for a
+    look at it resting), or None when the camera sees too little of it to tell (it fell out
+    of view)."""
     if len(view.points) < MIN_VIEW_POINTS:
         return None
-    return register_planar(model, view.points, initial)
+    return _register_on_table(model, view, initial) if on_table else register_planar(model, view.points, initial)
+
+
+def _register_on_table(model, view: ObjectObservation, expected: Transform):
+    """The registration (`PlanarFit`) of a look at the object resting on the table, from
+    `expected`; when that fit leaves much of the view off the model, also from `expected`
+    turned all the way round about the view's centre, keeping the fit that explains the
+    most of the view (the near one unless another explains clearly more).
+
+    Why: the registration searches near `expected` (within about 16°). A caliper that
+    slipped in the hand during a slide lay 140° from where the plan put it
+    (benchmarks/results/table1 seed 2); the near fit was 10 cm off, the re-plan grasped
+    the caliper where it was not, and the gripper closed across 12 cm of it."""
+    fit = register_planar(model, view.points, expected)
+    if fit.inlier_fraction >= WIDE_SEARCH_BELOW:
+        return fit
+    centre = view.points[:, :2].mean(axis=0)
+    sparse = view.points[::max(1, len(view.points) // WIDE_SEARCH_POINTS)]  # the search on a sparse view...
+    coarse = []
+    for yaw in WIDE_SEARCH_YAWS_RAD:
+        c, s = math.cos(yaw), math.sin(yaw)
+        turn = np.array([[c, -s], [s, c]])
+        start = expected.copy()
+        start[:2, :3] = turn @ expected[:2, :3]
+        start[:2, 3] = centre + turn @ (expected[:2, 3] - centre)
+        coarse.append(register_planar(model, sparse, start))
+    other = register_planar(model, view.points, max(coarse, key=lambda f: f.inlier_fraction).pose)  # ...refined
+    if other.inlier_fraction <= fit.inlier_fraction + WIDE_TIE_FRACTION:
+        return fit
+    log.info("a wide search re-registered the look: %.0f%% of the view on the model instead of %.0f%%",
+             100 * other.inlier_fraction, 100 * fit.inlier_fraction)
+    return other
 
 
 def _landing(scene: Scene, data, hand: Transform, seen: Transform, rest: list[Segment]) -> Transform | None:
@@ -343,8 +386,10 @@ def _report(spec: SceneSpec, robot: Robot, status: str | None, executed: list[Se
     dropped_fn = getattr(robot, "dropped", None)
     dropped = bool(dropped_fn()) if callable(dropped_fn) else False
     goal = spec.object.goal
+    # FORMATS: the distance and the yaw from the goal; a round object that rolled about its
+    # own axis on the way down lies at the goal all the same
     error = {"xyz_m": round(float(np.linalg.norm(final[:3, 3] - goal[:3, 3])), 6),
-             "yaw_rad": round(float(rotation_angle(goal[:3, :3].T @ final[:3, :3])), 6)}
+             "yaw_rad": round(abs(wrap_angle(yaw_of(final) - yaw_of(goal))), 6)}
     if status is None:
         placed = error["xyz_m"] <= GOAL_TOLERANCE_M and error["yaw_rad"] <= GOAL_TOLERANCE_RAD
         status = RunStatus.DROPPED if dropped else (RunStatus.PLACED if placed else RunStatus.MISSED)
