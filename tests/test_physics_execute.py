@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -241,3 +242,32 @@ def test_closing_the_fingers_at_24_degrees_turns_the_hammer_and_flush_does_not()
         turns.append(rotation_angle(before[:3, :3].T @ after[:3, :3]))
         assert not robot.dropped()
     assert turns[0] > 0.1 and turns[1] < 0.02, turns
+
+
+
+HAMMER_FAR_S1 = (Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "physics_execute" / "b6dded6"
+                 / "rearrange-hammer-far-s1.run.json")
+"""The run in which hammer-far (seed 1) was lost: its executed plan, as commanded."""
+
+
+@pytest.mark.slow
+def test_replayed_hammer_far_seed_1_keeps_the_hammer_in_the_hand_through_the_carry():
+    """With a contact sphere at each patch's own centre (2–3 mm apart on the handle's two
+    sides), the squeeze was a couple that rocked the hammer out of the grip at the start of
+    the place: it turned 0.43 rad and slipped 7 cm (the physics is deterministic, so replaying
+    the commanded segments reproduces the run). Both spheres on one line: it stays put."""
+    from regrasp.io import read_executed_plan
+
+    spec = load_scene(shared_path("scenes", "rearrange-hammer-far.json"))
+    plan = read_executed_plan(HAMMER_FAR_S1)
+    actions = [s.action for s in plan.segments]
+    last_place = actions.index("place")  # the second plan's carry ends in the first place
+    robot = PhysicsSimulation(spec, seed=1)
+    for seg in plan.segments[:last_place + 2]:  # up to its release
+        robot.execute(seg)
+    run = robot._run
+    pads = [np.array(run.model.geom_pos[g]) for g in run.fm.pads]
+    assert np.allclose(pads[0][[0, 2]], pads[1][[0, 2]], atol=1e-9)  # the finger frames are parallel
+    assert not robot.dropped() and robot.in_hand_tilt_rad() < 0.02, robot.in_hand_tilt_rad()
+    final = robot.true_object_pose()
+    assert np.linalg.norm(final[:2, 3] - spec.object.goal[:2, 3]) < 0.01  # where the plan set it down
