@@ -271,3 +271,27 @@ def test_replayed_hammer_far_seed_1_keeps_the_hammer_in_the_hand_through_the_car
     assert not robot.dropped() and robot.in_hand_tilt_rad() < 0.02, robot.in_hand_tilt_rad()
     final = robot.true_object_pose()
     assert np.linalg.norm(final[:2, 3] - spec.object.goal[:2, 3]) < 0.01  # where the plan set it down
+
+
+@pytest.mark.slow
+def test_a_place_lets_go_where_the_object_meets_the_table(can):
+    """A place commanded 2 cm lower than the can rests (as if it hung lower in the hand than
+    planned): the guarded place opens the fingers at the first touch, so the can is set down
+    upright where it touched, not pushed 2 cm through the grip."""
+    robot_model = load_robot(can.robot)
+    data = robot_model.model.createData()
+    down, up, place, away = _down(can, robot_model, data, TOP_GRASP,
+                                  then=(translation(dz=0.10), translation(dz=-0.12), translation(dz=0.08)))
+    segments = [Segment(mode="regrasp", action="approach", holding=False, path=down, object_pose=can.object.start,
+                        grasp=TOP_GRASP),
+                Segment(mode="transfer", action="lift", holding=True, path=up, grasp=TOP_GRASP),
+                Segment(mode="transfer", action="place", holding=True, path=place, grasp=TOP_GRASP),
+                Segment(mode="regrasp", action="release", holding=False, path=away, object_pose=can.object.start,
+                        grasp=TOP_GRASP)]
+    robot = PhysicsSimulation(_from(can, down))
+    for seg in segments:
+        robot.execute(seg)
+    final, start = robot.true_object_pose(), can.object.start
+    assert robot.max_slip_in_hand_m() < 0.005, robot.max_slip_in_hand_m()
+    assert not robot.dropped() and np.linalg.norm(final[:3, 3] - start[:3, 3]) < 0.005
+    assert rotation_angle(start[:3, :3].T @ final[:3, :3]) < 0.02
