@@ -230,3 +230,26 @@ def test_the_goal_error_is_the_yaw_from_the_goal_not_a_roll_about_the_objects_ax
     report = _report(spec, Rolled(), None, [], [], 1, spec.object.goal, None, None, names, [])
     assert report.goal_error["yaw_rad"] == pytest.approx(0.0, abs=1e-9)
     assert report.goal_error["xyz_m"] == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.slow
+def test_the_look_where_the_object_landed_keeps_the_plans_pose_unless_the_landing_fits_clearly_better():
+    """A can fits at every yaw: a landing predicted 7° turned (a look in the hand cannot see
+    a can's yaw either) must not make the can look placed off its goal. A hammer that
+    really turned 20° in the hand is seen where it landed."""
+    from regrasp.execution import _landing_fit, _model, _offset
+    from regrasp.perception import table_plane_from_spec
+
+    for name, truth_turn, landing_turn, planned_is_right in (("direct-can", 0.0, 7.0, True),
+                                                              ("rearrange-hammer-far", 20.0, 20.0, False)):
+        spec = load_scene(shared_path("scenes", f"{name}.json"))
+        robot = RigidSimulation(spec, seed=0)
+        q = robot.scene.q_init.copy()
+        planned = spec.object.start.copy()
+        model = _model(spec, robot.observe(q), planned, table_plane_from_spec(spec.table), ORACLE)
+        truth = _turned(planned, math.radians(truth_turn), (0.0, 0.0))
+        landing = _turned(planned, math.radians(landing_turn), (0.0, 0.0))
+        robot._pose = truth
+        fit = _landing_fit(model, robot.observe(q), planned, landing)
+        shift, turn = _offset(fit, planned if planned_is_right else truth)
+        assert shift < 0.005 and turn < math.radians(2.0), (name, shift, math.degrees(turn))

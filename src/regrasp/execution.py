@@ -219,11 +219,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             model = reference_model()
             last = _observation(robot, q)
             observations += 1
-            # from the plan's pose and from where the look in the hand said it would land: the
-            # better fit wins (a look in the air is rougher than one on the table)
-            fits = [f for f in (_register(model, last, start, on_table=True) for start in (segment.object_pose, landing)
-                                if start is not None) if f is not None]
-            fit = min(fits, key=lambda f: f.rms_m).pose if fits else None
+            fit = _landing_fit(model, last, segment.object_pose, landing)
             miss = _offset(fit, segment.object_pose) if fit is not None else (0.0, 0.0)
             landing = None
             if miss[0] <= GOAL_TOLERANCE_M and miss[1] <= GOAL_TOLERANCE_RAD:
@@ -301,6 +297,20 @@ def _register_on_table(model, view: ObjectObservation, expected: Transform):
     log.info("a wide search re-registered the look: %.0f%% of the view on the model instead of %.0f%%",
              100 * other.inlier_fraction, 100 * fit.inlier_fraction)
     return other
+
+
+def _landing_fit(model, view: ObjectObservation, planned: Transform, landing: Transform | None) -> Transform | None:
+    """Where the look after the plan's last release sees the object: registered from the
+    plan's pose and from where the look in the hand said it would land. The landing fit
+    wins only when it explains clearly more of the view (a look in the air is rougher
+    than one on the table): a can fits at every yaw, and the look in the hand, which
+    cannot see a can's yaw either, had it turned 6.5° (random-can, seed 0), so the fit of
+    least RMS "saw" the can placed off its goal and the loop spent the run re-planning."""
+    near = _register(model, view, planned, on_table=True)
+    other = None if landing is None else _register(model, view, landing, on_table=True)
+    if near is None or (other is not None and other.inlier_fraction > near.inlier_fraction + WIDE_TIE_FRACTION):
+        near = other
+    return None if near is None else near.pose
 
 
 def _landing(scene: Scene, data, hand: Transform, seen: Transform, rest: list[Segment]) -> Transform | None:
