@@ -182,8 +182,8 @@ def summarize(out_dir: Path) -> str:
         codes = sorted({c for r in failed for c in r.get("check_codes", [])})
         lines.append(f"- {m}: {len(rs)} runs, {lifted} lifted, {placed} placed at the goal (≤ 1 cm), {dropped} dropped, "
                      f"{cut} cut short by the planning budget; {len(failed)} executed plans fail `check`"
-                     + (f"; {observed} pass it with an observed jump (a slip a look saw, then a re-plan)"
-                        if observed else "")
+                     + (f"; {observed} have an observed jump, which `check` allows (a slip a look saw, "
+                        "then a re-plan)" if observed else "")
                      + (f", codes {', '.join(codes)}" if codes else "") + (f", {errors} errors" if errors else ""))
     floors = [float(r["hold"]["noise_floor_rad"]) for r in rows if "hold" in r]
     still = [f for f in floors if f < MOVING_FLOOR_RAD]
