@@ -151,8 +151,7 @@ def main() -> None:
                         help="training data cache (benchmarks/train_com.py data); regenerated when absent")
     parser.add_argument("--held-out", type=int, default=600)
     parser.add_argument("--views", type=int, default=3, help="noise seeds per scene")
-    default_shared = next((p for p in (ROOT.parent / "shared" / "scenes", ROOT.parents[1] / "shared" / "scenes")
-                           if p.is_dir()), None)
+    default_shared = ROOT / "tests" / "data" / "scenes"  # the repository's copy of the shared scenes
     parser.add_argument("--shared", type=Path, default=default_shared, help="folder of the shared sample scenes")
     args = parser.parse_args()
 

@@ -1,6 +1,6 @@
 """Open-loop physics execution of timed plans on the whole simulated Fetch.
 
-    PYTHONPATH=src python benchmarks/bench_execute.py [--scenes '../shared/scenes/*.json'] [--seed 0]
+    PYTHONPATH=src python benchmarks/bench_execute.py [--scenes 'tests/data/scenes/*.json'] [--seed 0]
         [--com oracle] [--time-limit 120] [--output benchmarks/results/execute.json]
 
 For each scene: plan (`RegraspPlanner`, `--com`, `--seed`), time the plan (`regrasp.timing.time_plan`:
@@ -25,7 +25,7 @@ import numpy as np
 from _provenance import emit, machine
 
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_SCENES = str(ROOT.parent / "shared" / "scenes" / "*.json")
+DEFAULT_SCENES = str(ROOT / "tests" / "data" / "scenes" / "*.json")  # the repository's copy of the shared scenes
 
 
 def run_scene(path: str, *, seed: int, com: str, time_limit_s: float) -> dict:

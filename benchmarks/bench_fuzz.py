@@ -39,7 +39,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 TESTS = ROOT / "tests"
-SHARED = ROOT.parent / "shared"
+SHARED = TESTS / "data"  # the repository's copy of the shared scenes and queries
 
 FAMILIES: dict[str, int] = {"arrays": 4000, "settings": 3000, "documents": 2000, "bytes": 1000, "cli": 400}
 """Cases per family at --scale 1.0 (10,400 in all)."""

@@ -23,7 +23,7 @@ from pathlib import Path
 from _provenance import emit, machine
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared" / "scenes"
+SHARED = ROOT / "tests" / "data" / "scenes"  # the repository's copy of the shared scenes
 OBJECTS = (  # scene file, grasp height above the object frame (m), where it rests (x, y)
     ("direct-can.json", 0.10, (0.72, 0.0)),
     ("direct-cereal.json", 0.25, (0.72, 0.0)),

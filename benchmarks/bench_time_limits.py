@@ -42,7 +42,7 @@ from _provenance import machine
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH_SCENES = ROOT / "benchmarks" / "scenes"
-SHARED_SCENES = ROOT.parent / "shared" / "scenes"
+SHARED_SCENES = ROOT / "tests" / "data" / "scenes"  # the repository's copy of the shared scenes
 RESULTS = ROOT / "benchmarks" / "results"
 LIMITS = (0.5, 1.0, 2.0, 5.0, 10.0, 30.0, 60.0)
 
