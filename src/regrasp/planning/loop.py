@@ -236,8 +236,10 @@ class Run:
         if index == 0:
             spec = self.scene.spec
             far = list(analysis.placements[2:2 + self.settings.far_placements])
-            return [spec.object.start, spec.object.goal] + near_placements(self.scene, analysis, self.settings, rng) + far
-        return self.levels[index - 1].placements + near_placements(self.scene, analysis, self.settings, rng)
+            near = near_placements(self.scene, analysis, self.settings, rng, self.support_margin_m)
+            return [spec.object.start, spec.object.goal] + near + far
+        return self.levels[index - 1].placements + near_placements(self.scene, analysis, self.settings, rng,
+                                                                      self.support_margin_m)
 
     def level_settings(self, index: int) -> IntersectionSettings:
         """A fixed effort per level (the ladder's last level's effort for the levels after it)."""

@@ -24,8 +24,10 @@ __all__ = ["near_placements"]
 
 
 def near_placements(scene: Scene, analysis: GraspAnalysis, settings: RegraspSettings,
-                    rng: np.random.Generator) -> list[Transform]:
-    """Up to `settings.near_placements` clear placements a short slide from the start, drawn from `rng`."""
+                    rng: np.random.Generator, support_margin_m: float) -> list[Transform]:
+    """Up to `settings.near_placements` clear placements a short slide from the start, drawn
+    from `rng`, each keeping the predicted COM `support_margin_m` inside the table top (the
+    run's margin: `Run.support_margin_m`)."""
     spec = scene.spec
     start = spec.object.start
     footprint = footprint_from_cloud(analysis.object_cloud, analysis.table_plane)
@@ -61,8 +63,7 @@ def near_placements(scene: Scene, analysis: GraspAnalysis, settings: RegraspSett
         T[:2, 3] = com_new - (R[:2, :2] @ (com_world[:2] - start[:2, 3]))
         candidates.append(T)
     ok = placements_clear(np.array(candidates), footprint, spec.table, obstacles, com_object=analysis.com_object,
-                          com_margin_m=st.support_margin_m if analysis.support_margin_m is None
-                          else analysis.support_margin_m)
+                          com_margin_m=support_margin_m)
     return [c for c, keep in zip(candidates, ok) if keep][:n]
 
 
