@@ -10,6 +10,12 @@ tree has them, the clearance certificates, then the medians per family. The CPU 
 what a shared machine's load hardly moves: use it to compare two trees run one after the
 other (`PYTHONPATH=OTHER/src`), and bench_motion's interleaved run for the figures.
 Every path is verified with `check_path`; a failed one is marked FAIL.
+
+Per family it then prints where the checks went (`CoreStats.checks_by_purpose`: the ends,
+route validation of what turned out free / blocked, tree states, densification samples,
+escapes, shortcutting; total and median per query) and where the wall time went (the
+core's `t_*` splits, the rest of the core, and the Python around it in `motion.py`), as
+medians per query. A tree without those counters (an older checkout) prints only the first part.
 """
 
 from __future__ import annotations
@@ -35,6 +41,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     cpu_by_group: dict[str, list[float]] = {}
     wall_by_group: dict[str, list[float]] = {}
+    core_by_group: dict[str, list] = {}
     for family, path in bench_motion.query_files(args.families.split(","), args.limit):
         problem = bench_motion.load_problem(family, path)
         q = problem.query
@@ -52,12 +59,34 @@ def main(argv: list[str] | None = None) -> None:
             ok = result.solved and not bench_motion.verify(problem, result.path)
             cpu_by_group.setdefault(problem.group, []).append(cpu)
             wall_by_group.setdefault(problem.group, []).append(st.planning_time_s)
+            core = getattr(result, "core_stats", None)
+            if core is not None and hasattr(core, "checks_by_purpose"):
+                core_by_group.setdefault(problem.group, []).append((core, st.planning_time_s))
             print(f"{q.name:24s} seed {seed} {'ok  ' if ok else 'FAIL'} wall {st.planning_time_s * 1e3:7.1f} ms  "
                   f"cpu {cpu * 1e3:7.1f} ms  {st.collision_checks:7d} checks  "
                   f"{getattr(st, 'clearance_certificates', 0):6d} certificates", flush=True)
     for group in cpu_by_group:
         print(f"median {group:18s} wall {statistics.median(wall_by_group[group]) * 1e3:7.1f} ms  "
               f"cpu {statistics.median(cpu_by_group[group]) * 1e3:7.1f} ms")
+    for group, runs in core_by_group.items():
+        print_breakdown(group, runs)
+
+
+TIME_SPLITS = ("t_search", "t_validate", "t_trees", "t_escape", "t_grow", "t_link", "t_shortcut")
+
+
+def print_breakdown(group: str, runs: list) -> None:
+    """Checks by purpose (share of the family's total, and median per query) and the wall time's split."""
+    purposes = list(runs[0][0].checks_by_purpose)
+    total = sum(core.collision_checks for core, _ in runs) or 1
+    print(f"checks {group:18s} " + "  ".join(
+        f"{name} {100 * sum(c.checks_by_purpose[name] for c, _ in runs) / total:4.1f}% "
+        f"(med {statistics.median(c.checks_by_purpose[name] for c, _ in runs):.0f})" for name in purposes))
+    unsplit = [core.planning_time_s - sum(getattr(core, t) for t in TIME_SPLITS) for core, _ in runs]
+    python = [wall - core.planning_time_s for core, wall in runs]
+    print(f"time   {group:18s} " + "  ".join(
+        f"{t[2:]} {statistics.median(getattr(c, t) for c, _ in runs) * 1e3:.2f}" for t in TIME_SPLITS)
+        + f"  core-other {statistics.median(unsplit) * 1e3:.2f}  python {statistics.median(python) * 1e3:.2f} ms")
 
 
 if __name__ == "__main__":

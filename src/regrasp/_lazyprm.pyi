@@ -84,6 +84,8 @@ class CoreStats:
     t_escape: float
     t_grow: float
     t_link: float
+    t_shortcut: float
+    checks_by_purpose: dict[str, int]
 
 class CoreResult:
     """What `LazyPRM.plan` answers; `path` is (N, nq), empty unless solved."""

@@ -411,6 +411,8 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
         double time_s
         double t_search, t_validate, t_trees, t_escape, t_grow, t_link
         int tree_meets, tree_nodes
+        double t_shortcut
+        long long c_ends, c_route_used, c_route_free, c_route_blocked, c_tree_states, c_grow, c_escape, c_shortcut
 
     ctypedef enum CorePathStatus "regrasp::PathStatus":
         PATH_SOLVED "regrasp::PATH_SOLVED"
@@ -466,11 +468,14 @@ cdef class CoreStats:
     route validation, tree growth, escapes, roadmap densification, linking tree vertices),
     for profiling. `clearance_certificates` counts the distance certificates that spared
     collision checks (`regrasp/_core/clearance.hpp`). `tree_meets` counts the times the two trees met, `tree_nodes` their size.
+    `t_shortcut` is the time spent shortcutting the found path; `checks_by_purpose` splits
+    `collision_checks` by what they were for (they add up to it).
     """
 
     cdef readonly long long collision_checks, clearance_certificates, samples, projections_failed
     cdef readonly int roadmap_nodes, roadmap_edges, searches, tree_meets, tree_nodes
-    cdef readonly double planning_time_s, t_search, t_validate, t_trees, t_escape, t_grow, t_link
+    cdef readonly double planning_time_s, t_search, t_validate, t_trees, t_escape, t_grow, t_link, t_shortcut
+    cdef readonly dict checks_by_purpose
 
     def __repr__(self):
         return (f"CoreStats(collision_checks={self.collision_checks}, samples={self.samples}, "
@@ -485,7 +490,10 @@ cdef CoreStats _core_stats(const PlanStats& st):
     out.roadmap_nodes, out.roadmap_edges, out.searches = st.roadmap_nodes, st.roadmap_edges, st.searches
     out.tree_meets, out.tree_nodes, out.planning_time_s = st.tree_meets, st.tree_nodes, st.time_s
     out.t_search, out.t_validate, out.t_trees = st.t_search, st.t_validate, st.t_trees
-    out.t_escape, out.t_grow, out.t_link = st.t_escape, st.t_grow, st.t_link
+    out.t_escape, out.t_grow, out.t_link, out.t_shortcut = st.t_escape, st.t_grow, st.t_link, st.t_shortcut
+    out.checks_by_purpose = {"ends": st.c_ends, "route_used": st.c_route_used, "route_free": st.c_route_free, "route_blocked": st.c_route_blocked,
+                             "tree_states": st.c_tree_states, "grow": st.c_grow, "escape": st.c_escape,
+                             "shortcut": st.c_shortcut}
     return out
 
 

@@ -139,12 +139,15 @@ class MotionStats:
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class MotionResult:
-    """Outcome of one motion query. `path` is (N, nq); empty unless solved."""
+    """Outcome of one motion query. `path` is (N, nq); empty unless solved. `core_stats` is the
+    compiled core's own account of the query (where its time and checks went, for profiling;
+    None when the query ended before the core ran)."""
 
     status: PathStatus
     path: np.ndarray
     stats: MotionStats
     reason: str | None = None
+    core_stats: _lazyprm.CoreStats | None = None
 
     @property
     def solved(self) -> bool:
@@ -347,7 +350,7 @@ class MotionPlanner:
                               roadmap_nodes=stats.roadmap_nodes, roadmap_edges=stats.roadmap_edges,
                               samples=stats.samples, projections_failed=stats.projections_failed,
                               searches=stats.searches, roadmap_reused=reused and manifold.queries > 1),
-            reason=reason)
+            reason=reason, core_stats=stats)
 
     def _closed_on(self, held: ObjectSpec, grasp: Transform) -> float:
         """The pad opening that closes on the held object (at most the gripper's)."""

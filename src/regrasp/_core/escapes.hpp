@@ -27,7 +27,8 @@ class Escapes : public Trees {
   // on the manifold, collision-checked, and hang the states on `tree` as a chain.
   void escape(Tree& tree, int root, const Vec3& direction, const TimePoint& deadline) {
     if (ee_body < 0 || settings.escape_distance_m <= 0.0) return;
-    std::vector<double> cur(vertex(root), vertex(root) + nq), next(nq), full(6 * nq), buf;
+    std::vector<double> cur(vertex(root), vertex(root) + nq), next(nq), full(6 * nq), buf, ahead;
+    bool cur_inside = false;  // cur lies inside the clearance certificate last computed
     std::vector<Tf> bodies;
     std::vector<char> locked(nq);
     int last = root;
@@ -93,7 +94,18 @@ class Escapes : public Trees {
       double worst = 0.0;
       for (int i = 0; i < nq; ++i) worst = std::max(worst, std::abs(next[i] - cur[i]));
       if (worst > settings.max_step) break;  // a singularity: the joints jump
-      if (!world->valid(next.data()) || !clearance.edge_free(cur.data(), next.data(), settings.resolution_m)) break;
+      // a checked step's certificate, bounded along the steps still to go (about the same
+      // direction), spares the next steps while they stay inside it: the straight piece
+      // between two states inside one certificate is free
+      if (!(cur_inside && clearance.certified(next.data()))) {
+        if (!world->valid(next.data())) break;
+        ahead.resize(nq);
+        for (int i = 0; i < nq; ++i) ahead[i] = next[i] + (steps - 1 - k) * (next[i] - cur[i]);
+        clearance.direction(next.data(), ahead.data());
+        clearance.try_certify(next.data(), 1.0, 1.0 / std::max(steps - 1 - k, 1));
+        cur_inside = clearance.certified(cur.data());
+        if (!cur_inside && !clearance.edge_free(cur.data(), next.data(), settings.resolution_m)) break;
+      }
       cur = next;
       buf.insert(buf.end(), cur.begin(), cur.end());
       // keep a tree vertex every max_step of joint motion

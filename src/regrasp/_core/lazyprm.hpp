@@ -41,6 +41,7 @@ class LazyPRM : public Escapes {
     begin(q, seed);
     if (!world->valid(start) || !supported_at(start)) return finish(q, PATH_INVALID_START);
     if (!world->valid(goal) || !supported_at(goal)) return finish(q, PATH_INVALID_GOAL);
+    q.st.c_ends = world->checks - q.checks0;
     place_ends(q, start, goal);
     if (follow_proven_route(q)) return solved(q, false);
     while (Clock::now() < q.deadline) {
@@ -83,6 +84,7 @@ class LazyPRM : public Escapes {
   void begin(Query& q, unsigned long long seed) {
     ++query_no_;
     invalidated_.clear();
+    route_free_checks_ = route_blocked_checks_ = 0;
     rng.seed(seed);
     q.path.clear();
     q.st = PlanStats{};
@@ -91,6 +93,8 @@ class LazyPRM : public Escapes {
 
   PathStatus finish(Query& q, PathStatus status) {
     q.st.collision_checks = world->checks - q.checks0;
+    q.st.c_route_free = route_free_checks_ - q.st.c_route_used;
+    q.st.c_route_blocked = route_blocked_checks_;
     q.st.clearance_certificates = clearance.certificates - q.certificates0;
     q.st.roadmap_nodes = num_vertices();
     q.st.roadmap_edges = (int)edges.size();
@@ -150,9 +154,11 @@ class LazyPRM : public Escapes {
   // its extensions were blocked), once per query.
   void escape_pockets(Query& q) {
     if (q.escaped || q.tree_round == 0) return;
+    const long long before = world->checks;
     if (2 * q.ts.grown < q.ts.tried) seed_escapes(q.ts, q.s, q.deadline);
     if (2 * q.tg.grown < q.tg.tried) seed_escapes(q.tg, q.g, q.deadline);
     q.escaped = true;
+    q.st.c_escape += world->checks - before;
     lap(q.lap_from, q.st.t_escape);
   }
 
@@ -161,9 +167,11 @@ class LazyPRM : public Escapes {
   //    extensions grow from inside the trees (local growth out of a pocket).
   bool grow_trees_round(Query& q) {
     const double validated_before = q.st.t_validate;
+    const long long before = world->checks, routes_before = route_free_checks_ + route_blocked_checks_;
     const bool met = grow_trees(q.ts, q.tg, q.s, q.g, q.tree_rounds, q.deadline, q.st, q.route,
                                 q.tree_round > 0 ? settings.local_fraction : 0.0);
     ++q.tree_round;
+    q.st.c_tree_states += world->checks - before - (route_free_checks_ + route_blocked_checks_ - routes_before);
     // each round the roadmap did not answer, the trees get twice as many extensions
     // before it is searched and densified again: its search and linking grow with its
     // size, and a query the roadmap cannot answer is one for the trees
@@ -176,7 +184,9 @@ class LazyPRM : public Escapes {
 
   // 3. Densify the roadmap, and link the new tree vertices into it.
   void densify_roadmap(Query& q) {
+    const long long before = world->checks;
     grow((int)q.batch, q.deadline, q.st);
+    q.st.c_grow += world->checks - before;
     lap(q.lap_from, q.st.t_grow);
     link_trees(q, false);
     lap(q.lap_from, q.st.t_link);
@@ -205,9 +215,17 @@ class LazyPRM : public Escapes {
       total += c;
       if (id >= 0 && edges[id].proven == query_no_) fresh += c;
     }
+    for (size_t k = 0; k + 1 < r.size(); ++k) {
+      const int id = edge_between(r[k], r[k + 1]);
+      if (id >= 0 && edges[id].proven == query_no_) q.st.c_route_used += edges[id].checks;
+    }
     if (!route_was_known_ && fresh > 0.0) {
       const int rounds = (int)std::ceil(settings.shortcut_rounds * std::min(1.0, fresh / std::max(total, 1e-12)));
+      auto tp = Clock::now();
+      const long long before = world->checks;
       shortcut_path(*this, path, rounds, q.deadline);
+      q.st.c_shortcut += world->checks - before;
+      lap(tp, q.st.t_shortcut);
       absorb(path, q.s, q.g);
     }
   }

@@ -30,6 +30,7 @@ class Roadmap : public Steering {
     char state = UNKNOWN;
     int proven = -1;  // the query that validated it (or added it valid)
     std::vector<double> path;  // interior waypoints from a to b (constrained edges), flattened
+    long long checks = 0;      // collision checks its validation took (profiling)
   };
   std::vector<double> verts;     // flattened nq x N
   std::vector<char> vstate;
@@ -197,10 +198,16 @@ class Roadmap : public Steering {
   // Validate a route lazily: vertices first, then edges from both ends inward.
   bool route_was_known_ = false;  // every edge of the last validated route was proven before it
 
+  // the checks route validation spent this query on what it found free / in collision
+  long long route_free_checks_ = 0, route_blocked_checks_ = 0;
+
   bool validate(const std::vector<int>& route, const TimePoint& deadline) {
     route_was_known_ = true;
     for (int v : route) {
-      if (vstate[v] == UNKNOWN) vstate[v] = world->valid(vertex(v)) ? VALID : INVALID;
+      if (vstate[v] == UNKNOWN) {
+        vstate[v] = world->valid(vertex(v)) ? VALID : INVALID;
+        (vstate[v] == VALID ? route_free_checks_ : route_blocked_checks_) += 1;
+      }
       if (vstate[v] == INVALID) return false;
     }
     std::vector<double> buf;
@@ -213,7 +220,10 @@ class Roadmap : public Steering {
       if (e.state == VALID) continue;
       route_was_known_ = false;
       if (Clock::now() > deadline) return false;
+      const long long before = world->checks;
       const bool ok = steer(vertex(e.a), vertex(e.b), buf, deadline);
+      e.checks = world->checks - before;
+      (ok ? route_free_checks_ : route_blocked_checks_) += e.checks;
       if (!ok) {
         e.state = INVALID;
         invalidated_.push_back(id);

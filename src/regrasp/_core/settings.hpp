@@ -61,6 +61,12 @@ struct PlanStats {
   double t_search = 0.0, t_validate = 0.0, t_trees = 0.0, t_escape = 0.0, t_grow = 0.0, t_link = 0.0;
   int tree_meets = 0;     // times the two trees met
   int tree_nodes = 0;     // vertices in both trees at the end
+  double t_shortcut = 0.0;  // shortcutting the found path (inside no other t_*)
+  // where the collision checks went, by purpose (they add up to collision_checks): the
+  // query's ends; route validation, split into the edges of the path returned, the other
+  // vertices and edges found free, and those found in collision; tree states; densification samples; escapes; shortcutting
+  long long c_ends = 0, c_route_used = 0, c_route_free = 0, c_route_blocked = 0, c_tree_states = 0, c_grow = 0, c_escape = 0,
+            c_shortcut = 0;
 };
 
 // How one query ended: mirrored by regrasp.trajectory.PathStatus, which the binding maps
