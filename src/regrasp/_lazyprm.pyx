@@ -399,6 +399,7 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
         double unknown_edge_factor
         double absorb_spacing
         double local_fraction
+        cbool probe_midpoints
 
     cdef cppclass PlanStats:
         long long collision_checks
@@ -566,6 +567,7 @@ SETTINGS = {
     "unknown_edge_factor": ("real", 1.0, 1e6, False),
     "absorb_spacing": ("real", 1e-3, 1e3, False),
     "local_fraction": ("real", 0.0, 1.0, False),
+    "probe_midpoints": ("bool", None, None, False),
 }
 """Every planner setting (a field of the core's `PlannerSettings`) and the range the core
 accepts; the defaults are `regrasp.motion.PlannerSettings`'s. Integer caps keep the core's

@@ -76,6 +76,10 @@ class PlannerSettings:
     local_fraction: share of tree extensions grown from a vertex drawn uniformly from the
         tree toward a Gaussian sample around it (the rest go from the nearest vertex toward
         a uniform sample), so that a tree shut in a pocket keeps growing from inside it.
+    probe_midpoints: before a route's edges are checked in full, the midpoint of each of its
+        unchecked straight edges is checked (each edge once), so that the edge that blocks
+        the route costs one check, not the full checks of the free edges before it. The
+        paths change (another edge may be found blocked first), their rules do not.
 
     Every field's allowed range is `regrasp._lazyprm.SETTINGS` (what the compiled core
     accepts); `max_step` lies in [1e-4, 0.05], `resolution_m` in [1e-5, 10] m,
@@ -107,6 +111,7 @@ class PlannerSettings:
     unknown_edge_factor: float = 6.0
     absorb_spacing: float = 0.3
     local_fraction: float = 0.3
+    probe_midpoints: bool = True
 
     def __post_init__(self) -> None:
         # one table of ranges, the core's (`_lazyprm.SETTINGS`): integers that fit its C

@@ -31,6 +31,7 @@ class Roadmap : public Steering {
     int proven = -1;  // the query that validated it (or added it valid)
     std::vector<double> path;  // interior waypoints from a to b (constrained edges), flattened
     long long checks = 0;      // collision checks its validation took (profiling)
+    char probed = 0;           // its straight line's midpoint was found free
   };
   std::vector<double> verts;     // flattened nq x N
   std::vector<char> vstate;
@@ -195,11 +196,43 @@ class Roadmap : public Steering {
     return true;
   }
 
-  // Validate a route lazily: vertices first, then edges from both ends inward.
+  // Validate a route lazily: vertices first, then the midpoints of its unchecked straight
+  // edges, then the edges from both ends inward.
   bool route_was_known_ = false;  // every edge of the last validated route was proven before it
 
   // the checks route validation spent this query on what it found free / in collision
   long long route_free_checks_ = 0, route_blocked_checks_ = 0;
+
+  // Before any edge of a route is checked in full, the midpoint of each unchecked straight
+  // edge, in the same order (from both ends inward), each edge once: an edge that blocks a
+  // route mostly does so in its middle (a blocked edge took one or two checks in the
+  // profiles), so one check per edge finds it, where checking the free edges before it in
+  // full first spent hundreds on edges the failed route (and a pruned tree) then dropped.
+  // A midpoint in collision makes its edge invalid: the straight edge passes through it.
+  // On a manifold the local path is not the straight line: no probe there.
+  bool probe_midpoints(const std::vector<int>& route) {
+    if (!settings.probe_midpoints || constraint.dim() != 0) return true;
+    probe_q_.resize(nq);
+    const int m = (int)route.size() - 1;
+    for (int k = 0; k < m; ++k) {
+      const int i = (k % 2 == 0) ? k / 2 : m - 1 - k / 2;
+      const int id = edge_between(route[i], route[i + 1]);
+      if (id < 0) return false;
+      EdgeData& e = edges[id];
+      if (e.state != UNKNOWN || e.probed) continue;
+      for (int j = 0; j < nq; ++j) probe_q_[j] = 0.5 * (vertex(e.a)[j] + vertex(e.b)[j]);
+      const bool free = world->valid(probe_q_.data());
+      (free ? route_free_checks_ : route_blocked_checks_) += 1;
+      if (!free) {
+        e.state = INVALID;
+        invalidated_.push_back(id);
+        return false;
+      }
+      e.probed = 1;
+    }
+    return true;
+  }
+  std::vector<double> probe_q_;
 
   bool validate(const std::vector<int>& route, const TimePoint& deadline) {
     route_was_known_ = true;
@@ -212,6 +245,7 @@ class Roadmap : public Steering {
     }
     std::vector<double> buf;
     const int m = (int)route.size() - 1;
+    if (!probe_midpoints(route)) return false;
     for (int k = 0; k < m; ++k) {
       const int i = (k % 2 == 0) ? k / 2 : m - 1 - k / 2;
       const int id = edge_between(route[i], route[i + 1]);

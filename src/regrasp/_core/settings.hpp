@@ -45,6 +45,7 @@ struct PlannerSettings {
   double unknown_edge_factor;     // search cost of an unchecked edge, per unit length
   double absorb_spacing;          // a solved path enters the roadmap with a vertex this often (rad)
   double local_fraction;          // tree extensions from a random tree vertex toward a nearby sample
+  bool probe_midpoints;           // a route's unchecked straight edges' midpoints first (Roadmap::probe_midpoints)
 };
 
 struct PlanStats {
