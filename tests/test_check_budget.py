@@ -6,23 +6,16 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import shared_path
 from regrasp.errors import InvalidArgumentError
-from regrasp.io import load_query
-from regrasp.motion import MotionPlanner, PlannerSettings, check_path
-from regrasp.scene import Scene
+from regrasp.motion import PlannerSettings, check_path
 from regrasp.trajectory import PathStatus
+from test_clearance import _plan as plan_mbm  # one MotionBenchMaker query on a fresh planner
 
-MBM = shared_path("queries", "mbm")
 PURPOSES = {"ends", "route_used", "route_free", "route_blocked", "tree_states", "grow", "escape", "shortcut"}
 
 
 def _solve(family: str, name: str, settings: PlannerSettings, seed: int):
-    query = load_query(MBM / family / f"{name}.json")
-    planner = MotionPlanner(Scene.from_query(query), settings)
-    result = planner.plan(query.start, query.goal, constraint=query.constraint,
-                          gripper_opening_m=query.gripper_opening, time_limit_s=30.0, seed=seed)
-    (manifold,) = planner._manifolds.values()
+    planner, manifold, result = plan_mbm(family, name, settings, seed)
     return result, check_path(planner.scene, result.path, checker=manifold.checker)
 
 
