@@ -150,6 +150,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
     landing: Transform | None = None           # where the object will land, as the look in the hand saw it
 
     reference: tuple[ObjectObservation, Transform, object] | None = None
+    estimates = _LookEstimates(spec, robot, settings, com_predictor, seed)
 
     def reference_model():
         """The object model of the last view, which new views register against: built once per
@@ -174,7 +175,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
                               "the run's time limit was spent before the object was placed")
             attempt = len(plans)
             current = _believed_scene(spec, scene, q, pose, view)
-            com = com_predictor or _oracle(spec, robot, settings, seed + attempt)
+            com = estimates.at(view, pose)
             planner = RegraspPlanner(current, grasp_predictor=grasp_predictor, com_predictor=com, settings=settings)
             plan = planner.plan(seed=seed + attempt, time_limit_s=remaining)
             reaches_goal = plan.status is PlanStatus.SOLVED
@@ -248,7 +249,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             say(f"after the slide the object is {shift * 1000:.1f} mm / {math.degrees(turn):.1f} deg from the plan")
         executed.append(replace(segment, object_pose=pose))
         if queue and not (on_plan and _lifts_still_hold(spec, scene, q, pose, view, queue, settings,
-                                                        com_predictor or _oracle(spec, robot, settings, seed))):
+                                                        estimates.at(view, pose))):
             queue = []
             reaches_goal = False
 
@@ -331,8 +332,15 @@ def _lifts_still_hold(spec: SceneSpec, scene: Scene, q: np.ndarray, pose: Transf
                       rest: list[Segment], settings: RegraspSettings, com_predictor: ComPredictor | None) -> bool:
     """Whether the rest of the plan still holds after the new look: the object is where
     the plan put it (the caller checks) and every grasp it will lift with is still
-    high-quality for the centre of mass predicted from the new view."""
+    high-quality for the centre of mass predicted from the new view, or over the limit by
+    less than that prediction's own uncertainty (`_lift_allowance_m`).
+
+    Why the allowance: the plan chose its grasp with the last look's estimate; a new
+    estimate whose noise moves it a little (the oracle's σ) must not overturn that plan,
+    only one that puts the grasp over the limit with confidence. Without a known σ (the
+    geometric predictor) the allowance is 0 and the test is the point estimate's."""
     from .analysis import default_com_predictor  # noqa: PLC0415
+    from .com_uncertainty import lever_slack_m  # noqa: PLC0415
     from .grasps import holding_torques, is_high_quality  # noqa: PLC0415
 
     lifts = [seg.grasp for seg in rest if seg.action == ActionKind.LIFT]
@@ -343,23 +351,88 @@ def _lifts_still_hold(spec: SceneSpec, scene: Scene, q: np.ndarray, pose: Transf
     com_world = np.asarray(predictor(_cloud(view, pose), table_plane_from_spec(spec.table)), dtype=float)
     com = (com_world - pose[:3, 3]) @ pose[:3, :3]
     torques = holding_torques(np.array(lifts), com, spec.object.mass)
-    return bool(is_high_quality(torques, spec.gripper.max_holding_torque).all())
+    limit = spec.gripper.max_holding_torque
+    if bool(is_high_quality(torques, limit).all()):
+        return True
+    allowance = _lift_allowance_m(predictor, settings)
+    slack = lever_slack_m(np.array(lifts), torques, spec.object.mass, limit)
+    kept = allowance > 0 and bool((slack >= -allowance).all())
+    log.info("a lift grasp is over the holding limit for the new look's COM by %.1f mm of lever: %s (the "
+             "estimate's allowance is %.1f mm)", -1000 * float(slack.min()), "kept" if kept else "re-planning",
+             1000 * allowance)
+    return kept
 
 
-def _oracle(spec: SceneSpec, robot: Robot, settings: RegraspSettings, seed: int) -> ComPredictor | None:
-    """With `com="oracle"`, the truth (plus the oracle's noise) where the object really is
-    now: only a simulator knows it, and the report's predictor says it was the oracle."""
-    if settings.analysis.com != "oracle":
-        return None
-    truth = getattr(robot, "true_object_pose", None)
-    if not callable(truth) or not spec.object.parts:
-        raise InvalidArgumentError("com", "'oracle' needs a simulated robot and a scene with the object's parts",
-                                   value=settings.analysis.com)
-    from .perception import OracleComPredictor, true_center_of_mass  # noqa: PLC0415
+def _lift_allowance_m(com_predictor: ComPredictor, settings: RegraspSettings) -> float:
+    """How far (m) a new look's COM may move a planned lift grasp past the holding limit,
+    as lever, before the plan is dropped: `quality_k` times the estimate's horizontal σ
+    (the σ a predictor reports, or a fused estimate's), 0 when it has none or σ is
+    switched off (`ComUncertaintySettings.use_sigma`)."""
+    from .com_belief import BelievedComPredictor  # noqa: PLC0415
+    from .com_uncertainty import reported_sigma  # noqa: PLC0415
 
-    pose = np.asarray(truth(), dtype=float)
-    com_world = pose[:3, :3] @ true_center_of_mass(spec.object) + pose[:3, 3]
-    return OracleComPredictor(com_world, settings.analysis.oracle_sigma_m, rng=np.random.default_rng(seed))
+    uncertainty = settings.analysis.com_uncertainty
+    sigma = reported_sigma(com_predictor)
+    if sigma is None and isinstance(com_predictor, BelievedComPredictor):
+        sigma = com_predictor.sigma_m
+    if sigma is None or not uncertainty.use_sigma:
+        return 0.0
+    return float(uncertainty.quality_k * sigma)
+
+
+class _LookEstimates:
+    """The COM predictor the loop plans and checks each look with.
+
+    A predictor whose error is drawn anew on each call (the oracle, or one that says
+    `independent_errors`) is asked once per look and its answers are fused in the object
+    frame (`regrasp.com_belief`): the plan and the check of a look use the mean of every
+    look so far. Any other predictor (None: the settings' default, the geometric one) is
+    handed over as it is, as before."""
+
+    def __init__(self, spec: SceneSpec, robot: Robot, settings: RegraspSettings,
+                 com_predictor: ComPredictor | None, seed: int) -> None:
+        from .com_belief import ComBelief, fuses_across_looks  # noqa: PLC0415
+
+        self._spec, self._robot, self._given = spec, robot, com_predictor
+        self._oracle = com_predictor is None and settings.analysis.com == "oracle"
+        if self._oracle and (not callable(getattr(robot, "true_object_pose", None)) or not spec.object.parts):
+            raise InvalidArgumentError("com", "'oracle' needs a simulated robot and a scene with the object's parts",
+                                       value=settings.analysis.com)
+        self._oracle_sigma_m = settings.analysis.oracle_sigma_m
+        self._rng = np.random.default_rng(seed)    # the oracle's draws, one per look
+        fused = self._oracle or fuses_across_looks(com_predictor)
+        sigma = self._oracle_sigma_m if self._oracle else getattr(com_predictor, "sigma_m", 0.0)
+        self._belief = ComBelief(float(sigma)) if fused else None
+        self._last: tuple[ObjectObservation, Transform, ComPredictor] | None = None
+
+    def at(self, view: ObjectObservation, pose: Transform) -> ComPredictor | None:
+        """The predictor for the look `view` of the object believed at `pose` (the same
+        one for a look's check and its re-plan)."""
+        if self._belief is None:
+            return self._given
+        if self._last is not None and self._last[0] is view and self._last[1] is pose:
+            return self._last[2]
+        from .com_belief import BelievedComPredictor  # noqa: PLC0415
+
+        frame = _resting_frame(self._spec, pose)
+        plane = table_plane_from_spec(self._spec.table)
+        cloud = _cloud(view, frame)
+        estimate = (self._oracle_at_truth() if self._oracle else self._given)(cloud, plane)
+        self._belief.add((np.asarray(estimate, dtype=float) - frame[:3, 3]) @ frame[:3, :3])
+        predictor = BelievedComPredictor(self._belief.estimate, self._belief.sigma_m)
+        log.info("COM of look %d (object frame): %s, sigma %.1f mm", self._belief.looks,
+                 np.round(predictor.com_object, 4).tolist(), 1000 * predictor.sigma_m)
+        self._last = (view, pose, predictor)
+        return predictor
+
+    def _oracle_at_truth(self) -> ComPredictor:
+        """The oracle for this look: the truth where the object really is now (only a
+        simulator knows it), with the run's noise stream."""
+        from .perception import OracleComPredictor, true_center_of_mass  # noqa: PLC0415
+
+        truth = np.asarray(self._robot.true_object_pose(), dtype=float)
+        com_world = truth[:3, :3] @ true_center_of_mass(self._spec.object) + truth[:3, 3]
+        return OracleComPredictor(com_world, self._oracle_sigma_m, rng=self._rng)
 
 
 def _observation(robot: Robot, q: np.ndarray) -> ObjectObservation:
@@ -380,10 +453,16 @@ def _believed_scene(spec: SceneSpec, scene: Scene, q: np.ndarray, pose: Transfor
     `pose` (the goal's frame), its true parts left out."""
     q_map = dict(zip(scene.robot.planning_joints, (float(v) for v in q)))
     robot = replace(spec.robot, q_init={**dict(spec.robot.q_init or {}), **q_map})
-    rest = pose.copy()
-    rest[2, 3] = spec.object.start[2, 3]  # it rests on the table top
-    obj = replace(spec.object, parts=(), observation=view, mass_kg=spec.object.mass, start=rest)
+    obj = replace(spec.object, parts=(), observation=view, mass_kg=spec.object.mass,
+                  start=_resting_frame(spec, pose))
     return replace(spec, robot=robot, object=obj)
+
+
+def _resting_frame(spec: SceneSpec, pose: Transform) -> Transform:
+    """The object frame the planner is given for an object believed at `pose`: resting on the table top."""
+    rest = pose.copy()
+    rest[2, 3] = spec.object.start[2, 3]
+    return rest
 
 
 def _report(spec: SceneSpec, robot: Robot, status: str | None, executed: list[Segment], plans: list[Plan],

@@ -319,8 +319,12 @@ class OracleComPredictor:
     """A `ComPredictor` that knows the answer: the true COM (world, m) plus seeded isotropic
     Gaussian noise of `sigma_m` per axis, drawn anew on each call from the injected `rng`.
 
-    For benchmarks that separate planning from perception; the clouds are ignored.
+    For benchmarks that separate planning from perception; the clouds are ignored. Each
+    call's error is a fresh draw (`independent_errors`): the closed loop averages the
+    calls of its looks (`regrasp.com_belief`).
     """
+
+    independent_errors = True
 
     def __init__(self, true_com_world: np.ndarray, sigma_m: float = 0.005, *,
                  rng: np.random.Generator) -> None:
