@@ -2,8 +2,9 @@
 
 An oracle-like predictor draws fresh noise on every call: the loop fuses its looks in the
 object frame (the object is rigid), and a plan in hand keeps its lift grasp unless the new
-look puts it over the holding limit by more than the estimate's own uncertainty. A
-predictor without a σ (the geometric one) is judged by its point estimate, as before."""
+look puts it over the holding limit by more than the estimate's own uncertainty; a plan
+infeasible for such an estimate is retried after another look. A predictor without a σ
+(the geometric one) is judged by its point estimate, as before."""
 
 from __future__ import annotations
 
@@ -16,7 +17,8 @@ from regrasp.analysis import AnalysisSettings
 from regrasp.com_belief import BelievedComPredictor, ComBelief, fuses_across_looks
 from regrasp.com_uncertainty import ComUncertaintySettings, lever_slack_m
 from regrasp.errors import InvalidArgumentError
-from regrasp.execution import RigidSimulation, _lifts_still_hold, _LookEstimates
+from regrasp.check import check_plan
+from regrasp.execution import RigidSimulation, RunStatus, _lifts_still_hold, _LookEstimates, run
 from regrasp.grasps import GRAVITY_M_S2, holding_torques
 from regrasp.io import load_scene
 from regrasp.perception import OracleComPredictor, PointCloud, TableCompletionComPredictor, true_center_of_mass
@@ -166,3 +168,55 @@ def test_without_a_sigma_the_point_estimate_decides_as_before(hammer_look):
     off = RegraspSettings(analysis=AnalysisSettings(com="oracle", com_uncertainty=ComUncertaintySettings(
         use_sigma=False)))
     assert not _holds(hammer_look, 1.5 * SIGMA, SIGMA, off)
+
+
+# ----------------------------------------------------------------------------- whole runs
+
+HAMMER_OUTLIER = np.array([0.0114, -0.0129, 0.0020])
+"""The oracle's estimate that re-planned rearrange-hammer-far seed 2 into no_plan (a25092a),
+from the true COM in the object frame: 1.7 cm in the table plane, 3.4 sigma. With it no
+high-quality grasp on the hammer's strip of handle is reachable and liftable at the goal."""
+
+
+class _Scripted:
+    """A predictor with independent errors whose k-th call errs by `offsets[k]` (object
+    frame; the last one repeats): a scripted stand-in for unlucky oracle draws."""
+
+    independent_errors = True
+    sigma_m = SIGMA
+
+    def __init__(self, truth: np.ndarray, offsets: list[np.ndarray]) -> None:
+        self.truth, self.offsets, self.calls = truth, offsets, 0
+
+    def __call__(self, cloud, plane):
+        offset = self.offsets[min(self.calls, len(self.offsets) - 1)]
+        self.calls += 1
+        pose = cloud.object_pose
+        return pose[:3, :3] @ (self.truth + offset) + pose[:3, 3]
+
+
+def _hammer_run(offsets: list[np.ndarray]):
+    spec = load_scene(shared_path("scenes", "rearrange-hammer-far.json"))
+    predictor = _Scripted(true_center_of_mass(spec.object), offsets)
+    report = run(spec, RigidSimulation(spec, seed=0), com_predictor=predictor, seed=0, time_limit_s=300.0)
+    return spec, report, predictor
+
+
+@pytest.mark.slow
+def test_an_estimate_that_moves_three_sigma_after_the_slide_does_not_turn_the_run_into_no_plan():
+    # every look after the first errs by the outlier: unfused, the look after the slide
+    # dropped the plan's lift and the re-plan found nothing (no_plan, at 68a2c25)
+    spec, report, predictor = _hammer_run([np.zeros(3), HAMMER_OUTLIER])
+    assert report.status == RunStatus.PLACED, report.reason
+    assert predictor.calls == 2                       # the first look, and the one after the slide
+    assert check_plan(spec, report.executed).ok
+
+
+@pytest.mark.slow
+def test_a_first_estimate_too_unlucky_to_plan_from_is_refined_by_looking_again():
+    spec, report, predictor = _hammer_run([HAMMER_OUTLIER, np.zeros(3)])
+    assert report.status == RunStatus.PLACED, report.reason
+    # unfused, the first plan's infeasible answer ended the run (no_plan, at 68a2c25)
+    assert [p.status.value for p in report.plans[:2]] == ["infeasible", "solved"]
+    assert predictor.calls >= 2
+    assert check_plan(spec, report.executed).ok

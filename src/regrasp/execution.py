@@ -190,6 +190,15 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
                                    time_limit_s=max(1e-3, deadline - time.perf_counter()))
             plans.append(plan)
             say(f"plan {attempt + 1}: {plan.status.value}" + (f" ({plan.reason})" if plan.reason else ""))
+            if (plan.status is PlanStatus.INFEASIBLE and not hidden and estimates.fused
+                    and len(plans) <= max_replans and deadline > time.perf_counter()):
+                # a fused estimate gets surer with every look: a plan infeasible for an
+                # unlucky estimate (one 3-sigma draw) may be feasible for the next one
+                say(f"plan {attempt + 1} is infeasible for a COM estimate of {1000 * estimates.sigma_m:.1f} mm "
+                    "sigma: looking again to refine it")
+                view = _observation(robot, q)
+                observations += 1
+                continue
             if plan.status is not PlanStatus.SOLVED:
                 return finish(None if delivered else RunStatus.NO_PLAN, plan.reason or plan.status.value)
             if any(seg.action == ActionKind.LIFT for seg in plan.segments):
@@ -404,6 +413,16 @@ class _LookEstimates:
         sigma = self._oracle_sigma_m if self._oracle else getattr(com_predictor, "sigma_m", 0.0)
         self._belief = ComBelief(float(sigma)) if fused else None
         self._last: tuple[ObjectObservation, Transform, ComPredictor] | None = None
+
+    @property
+    def fused(self) -> bool:
+        """Whether the estimates are fused (another look makes them surer)."""
+        return self._belief is not None
+
+    @property
+    def sigma_m(self) -> float | None:
+        """The fused estimate's per-axis σ (m); None when not fused or before the first look."""
+        return None if self._belief is None or self._belief.looks == 0 else self._belief.sigma_m
 
     def at(self, view: ObjectObservation, pose: Transform) -> ComPredictor | None:
         """The predictor for the look `view` of the object believed at `pose` (the same
