@@ -27,17 +27,10 @@ from regrasp.scene import Scene
 from regrasp.trajectory import Segment
 
 from conftest import shared_path
+from test_execution import _turned
 
 SIGMA = 0.005
 ORACLE = RegraspSettings(analysis=AnalysisSettings(com="oracle", oracle_sigma_m=SIGMA))
-
-
-def _yawed(pose: np.ndarray, yaw: float, shift_xy: tuple[float, float]) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    out = pose.copy()
-    out[:3, :3] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ pose[:3, :3]
-    out[:2, 3] += shift_xy
-    return out
 
 
 def test_the_belief_is_the_mean_of_its_looks_with_sigma_over_root_n():
@@ -76,7 +69,7 @@ def test_the_loops_oracle_estimate_shrinks_toward_the_truth_as_the_rigid_object_
     view = robot.observe(Scene.from_spec(spec).q_init)
     errors = []
     for k in range(16):
-        moved = _yawed(spec.object.start, 0.3 * k, (0.01 * k, -0.005 * k))
+        moved = _turned(spec.object.start, 0.3 * k, (0.01 * k, -0.005 * k))
         robot._pose = moved                              # the object slid there, and was seen where it is
         pose = moved.copy()
         predictor = estimates.at(view, pose)
