@@ -397,21 +397,63 @@ class World {
     }
   }
 
+  // Per checked pair, where the last GJK run on its hulls ended: successive states of a
+  // search are close, so that direction (and the support vertices found along it) starts
+  // the next run a step or two from its answer. Only the start changes, not the verdict.
+  struct GjkStart {
+    coal::Vec3s ray{1.0, 0.0, 0.0};
+    coal::support_func_guess_t hint = coal::support_func_guess_t::Zero();
+  };
+  mutable std::vector<GjkStart> gjk_start_;  // by pair_slot()
+  static constexpr double kGjkTolerance = 1e-6;  // Coal's default GJK tolerance (m)
+
+  // Index of a pair in gjk_start_: robot-env, self, robot-object, object-env blocks.
+  size_t pair_slot(int kind, int a, int b) const {
+    const size_t nr = robot.size(), ne = env.size(), ns = self_pairs.size();
+    switch (kind) {
+      case 1: return (size_t)a * ne + b;
+      case 0: return nr * ne + (size_t)a;  // a: the index in self_pairs
+      case 2: return nr * ne + ns + (size_t)b * nr + a;
+      default: return nr * ne + ns + object.size() * nr + (size_t)a * ne + b;
+    }
+  }
+  GjkStart& gjk_start(int kind, int a, int b) const {
+    const size_t need = robot.size() * env.size() + self_pairs.size() + object.size() * (robot.size() + env.size());
+    if (gjk_start_.size() != need) gjk_start_.assign(need, GjkStart{});
+    return gjk_start_[pair_slot(kind, a, b)];
+  }
+
   // Exact contact test behind two conservative filters: oriented boxes, then convex
   // hulls (a mesh lies inside its hull, so disjoint hulls mean disjoint meshes).
-  // With `margin` > 0, shapes closer than `margin` count as touching.
-  static bool exact(const Geom& a, const Tf& ta, const Geom& b, const Tf& tb, double margin = 0.0) {
+  // With `margin` > 0, shapes closer than `margin` count as touching. A yes/no answer
+  // needs no contact point or penetration depth (no EPA), and GJK may stop at the first
+  // plane that separates the shapes by more than the margin.
+  static bool exact(const Geom& a, const Tf& ta, const Geom& b, const Tf& tb, double margin = 0.0,
+                    GjkStart* start = nullptr) {
     const Vec3 grown = a.h_local.array() + margin;
     if (!obb_overlap(ta.R * a.c_local + ta.p, ta.R, grown, tb.R * b.c_local + tb.p, tb.R, b.h_local)) return false;
     coal::CollisionRequest req;
+    req.enable_contact = false;
     req.security_margin = margin;
+    req.distance_upper_bound = margin + kGjkTolerance;  // beyond it Coal's own answer is "apart" too
     coal::CollisionResult res;
     coal::Transform3s t1(ta.R, ta.p), t2(tb.R, tb.p);
     if (a.hull || b.hull) {
       const coal::CollisionGeometry* ga = a.hull ? a.hull.get() : a.shape.get();
       const coal::CollisionGeometry* gb = b.hull ? b.hull.get() : b.shape.get();
-      if (coal::collide(ga, t1, gb, t2, req, res) == 0) return false;
+      if (start != nullptr) {
+        req.gjk_initial_guess = coal::GJKInitialGuess::CachedGuess;
+        req.cached_gjk_guess = start->ray;
+        req.cached_support_func_guess = start->hint;
+      }
+      const bool touch = coal::collide(ga, t1, gb, t2, req, res) > 0;
+      if (start != nullptr) {
+        start->ray = res.cached_gjk_guess;
+        start->hint = res.cached_support_func_guess;
+      }
+      if (!touch) return false;
       res.clear();
+      req.gjk_initial_guess = coal::GJKInitialGuess::DefaultGuess;
     }
     return coal::collide(a.shape.get(), t1, b.shape.get(), t2, req, res) > 0;
   }
@@ -428,20 +470,24 @@ class World {
     for (size_t i = 0; i < robot.size(); ++i) {
       if (robot_env_skip[i]) continue;
       for (size_t e = 0; e < env.size(); ++e) {
-        if (robot_box[i].overlaps(env_box[e]) && exact(robot[i], robot_tf[i], env[e], env[e].local))
+        if (robot_box[i].overlaps(env_box[e]) &&
+            exact(robot[i], robot_tf[i], env[e], env[e].local, 0.0, &gjk_start(1, (int)i, (int)e)))
           if (report(1, (int)i, (int)e)) return true;
       }
     }
-    for (const auto& pr : self_pairs) {
+    for (size_t s = 0; s < self_pairs.size(); ++s) {
+      const auto& pr = self_pairs[s];
       if (robot_box[pr.first].overlaps(robot_box[pr.second]) &&
-          exact(robot[pr.first], robot_tf[pr.first], robot[pr.second], robot_tf[pr.second]))
+          exact(robot[pr.first], robot_tf[pr.first], robot[pr.second], robot_tf[pr.second], 0.0,
+                &gjk_start(0, (int)s, 0)))
         if (report(0, pr.first, pr.second)) return true;
     }
     if (object_mode != OBJECT_NONE) {
       for (size_t k = 0; k < object.size(); ++k) {
         for (size_t i = 0; i < robot.size(); ++i) {
           if (fingers_touch_object && finger[i]) continue;
-          if (robot_box[i].overlaps(object_box[k]) && exact(robot[i], robot_tf[i], object[k], object_tf[k]))
+          if (robot_box[i].overlaps(object_box[k]) &&
+              exact(robot[i], robot_tf[i], object[k], object_tf[k], 0.0, &gjk_start(2, (int)i, (int)k)))
             if (report(2, (int)i, (int)k)) return true;
         }
         for (size_t e = 0; e < env.size(); ++e) {
@@ -449,7 +495,8 @@ class World {
           // a lifted object keeps a clearance above the table, so that no checker's
           // contact tolerance reads a near miss as the object resting on it
           const double margin = env_is_table[e] ? kLiftedTableClearance : 0.0;
-          if (object_box[k].overlaps(env_box[e], margin) && exact(object[k], object_tf[k], env[e], env[e].local, margin))
+          if (object_box[k].overlaps(env_box[e], margin) &&
+              exact(object[k], object_tf[k], env[e], env[e].local, margin, &gjk_start(3, (int)k, (int)e)))
             if (report(3, (int)k, (int)e)) return true;
         }
       }
@@ -468,21 +515,24 @@ class World {
     const int nr = (int)robot.size(), ne = (int)env.size(), no = (int)object.size();
     switch (c.kind) {
       case 0:
-        for (const auto& pr : self_pairs)
-          if (pr.first == c.a && pr.second == c.b)
-            return robot_box[c.a].overlaps(robot_box[c.b]) && exact(robot[c.a], robot_tf[c.a], robot[c.b], robot_tf[c.b]);
+        for (size_t s = 0; s < self_pairs.size(); ++s)
+          if (self_pairs[s].first == c.a && self_pairs[s].second == c.b)
+            return robot_box[c.a].overlaps(robot_box[c.b]) &&
+                   exact(robot[c.a], robot_tf[c.a], robot[c.b], robot_tf[c.b], 0.0, &gjk_start(0, (int)s, 0));
         return false;
       case 1:
         if (c.a >= nr || c.b >= ne || robot_env_skip[c.a]) return false;
-        return robot_box[c.a].overlaps(env_box[c.b]) && exact(robot[c.a], robot_tf[c.a], env[c.b], env[c.b].local);
+        return robot_box[c.a].overlaps(env_box[c.b]) &&
+               exact(robot[c.a], robot_tf[c.a], env[c.b], env[c.b].local, 0.0, &gjk_start(1, c.a, c.b));
       case 2:
         if (object_mode == OBJECT_NONE || c.a >= nr || c.b >= no || (fingers_touch_object && finger[c.a])) return false;
-        return robot_box[c.a].overlaps(object_box[c.b]) && exact(robot[c.a], robot_tf[c.a], object[c.b], object_tf[c.b]);
+        return robot_box[c.a].overlaps(object_box[c.b]) &&
+               exact(robot[c.a], robot_tf[c.a], object[c.b], object_tf[c.b], 0.0, &gjk_start(2, c.a, c.b));
       case 3: {
         if (object_mode == OBJECT_NONE || c.a >= no || c.b >= ne || (object_touch_table && env_is_table[c.b])) return false;
         const double margin = env_is_table[c.b] ? kLiftedTableClearance : 0.0;
         return object_box[c.a].overlaps(env_box[c.b], margin) &&
-               exact(object[c.a], object_tf[c.a], env[c.b], env[c.b].local, margin);
+               exact(object[c.a], object_tf[c.a], env[c.b], env[c.b].local, margin, &gjk_start(3, c.a, c.b));
       }
       default:
         return false;
