@@ -234,6 +234,7 @@ class Clearance {
     int kind, a, b;
     int body_a, body_b, common;
     double margin;
+    int slot_a, slot_b;  // the pair as World::gjk_start names it (a self pair by its index)
   };
 
   // What the pair list depends on: rebuilt when any of it changes (a manifold's checker
@@ -296,26 +297,28 @@ class Clearance {
     if (!stale()) return;
     const World& w = *world_;
     pairs_.clear();
-    auto add = [&](int kind, int a, int b, int ba, int bb, double margin) {
+    auto add = [&](int kind, int a, int b, int ba, int bb, double margin, int slot_a, int slot_b) {
       if (ba == bb) return;  // rigidly together (both the world, or the same body)
-      pairs_.push_back(Pair{kind, a, b, ba, bb, common_ancestor(ba, bb), margin});
+      pairs_.push_back(Pair{kind, a, b, ba, bb, common_ancestor(ba, bb), margin, slot_a, slot_b});
     };
     for (size_t i = 0; i < w.robot.size(); ++i) {
       if (w.robot_env_skip[i]) continue;
-      for (size_t e = 0; e < w.env.size(); ++e) add(1, (int)i, (int)e, w.robot[i].body, 0, 0.0);
+      for (size_t e = 0; e < w.env.size(); ++e) add(1, (int)i, (int)e, w.robot[i].body, 0, 0.0, (int)i, (int)e);
     }
-    for (const auto& pr : w.self_pairs)
-      add(0, pr.first, pr.second, w.robot[pr.first].body, w.robot[pr.second].body, 0.0);
+    for (size_t sp = 0; sp < w.self_pairs.size(); ++sp) {
+      const auto& pr = w.self_pairs[sp];
+      add(0, pr.first, pr.second, w.robot[pr.first].body, w.robot[pr.second].body, 0.0, (int)sp, 0);
+    }
     if (w.object_mode != OBJECT_NONE) {
       const int ob = w.object_mode == OBJECT_ATTACHED ? w.attach_body : 0;
       for (size_t k = 0; k < w.object.size(); ++k) {
         for (size_t i = 0; i < w.robot.size(); ++i) {
           if (w.fingers_touch_object && w.finger[i]) continue;
-          add(2, (int)i, (int)k, w.robot[i].body, ob, 0.0);
+          add(2, (int)i, (int)k, w.robot[i].body, ob, 0.0, (int)i, (int)k);
         }
         for (size_t e = 0; e < w.env.size(); ++e) {
           if (w.object_touch_table && w.env_is_table[e]) continue;
-          add(3, (int)k, (int)e, ob, 0, w.env_is_table[e] ? World::kLiftedTableClearance : 0.0);
+          add(3, (int)k, (int)e, ob, 0, w.env_is_table[e] ? World::kLiftedTableClearance : 0.0, (int)k, (int)e);
         }
       }
     }
@@ -363,14 +366,19 @@ class Clearance {
     const Tf& ta = tf_a(p);
     const Tf& tb = tf_b(p);
     const coal::Transform3s t1(ta.R, ta.p), t2(tb.R, tb.p);
+    // started where the pair's last GJK run (a check's or a certificate's) ended
+    World::GjkStart& start = world_->gjk_start(p.kind, p.slot_a, p.slot_b);
     auto between = [&](const coal::CollisionGeometry* x, const coal::CollisionGeometry* y) {
       coal::DistanceRequest req(false, false);  // no nearest points, no penetration depth (0 when touching)
+      req.gjk_initial_guess = coal::GJKInitialGuess::CachedGuess;
+      req.cached_gjk_guess = start.guess();
+      req.cached_support_func_guess = start.hint;
       coal::DistanceResult res;
       coal::distance(x, t1, y, t2, req, res);
+      start.ray = res.cached_gjk_guess;
+      start.hint = res.cached_support_func_guess;
       return res.min_distance;
     };
-    // touching hulls give 0: the certificate fails there (the meshes' own distance, a BVH
-    // query, costs more than the checks it could spare)
     return between(ga.hull ? ga.hull.get() : ga.shape.get(), gb.hull ? gb.hull.get() : gb.shape.get());
   }
 

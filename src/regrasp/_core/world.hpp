@@ -403,6 +403,8 @@ class World {
   struct GjkStart {
     coal::Vec3s ray{1.0, 0.0, 0.0};
     coal::support_func_guess_t hint = coal::support_func_guess_t::Zero();
+    // the direction to start from: a touching pair's last ray may be (nearly) zero
+    coal::Vec3s guess() const { return ray.squaredNorm() > 1e-24 ? ray : coal::Vec3s(1.0, 0.0, 0.0); }
   };
   mutable std::vector<GjkStart> gjk_start_;  // by pair_slot()
   static constexpr double kGjkTolerance = 1e-6;  // Coal's default GJK tolerance (m)
@@ -443,7 +445,7 @@ class World {
       const coal::CollisionGeometry* gb = b.hull ? b.hull.get() : b.shape.get();
       if (start != nullptr) {
         req.gjk_initial_guess = coal::GJKInitialGuess::CachedGuess;
-        req.cached_gjk_guess = start->ray;
+        req.cached_gjk_guess = start->guess();
         req.cached_support_func_guess = start->hint;
       }
       const bool touch = coal::collide(ga, t1, gb, t2, req, res) > 0;
