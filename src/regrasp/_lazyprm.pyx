@@ -32,6 +32,7 @@ cdef extern from "_core/world.hpp" namespace "regrasp" nogil:
         World()
         World(const World& other)
         long long checks
+        cbool use_covers
         vector[char] finger
         vector[char] robot_env_skip
         double gripper
@@ -48,6 +49,8 @@ cdef extern from "_core/world.hpp" namespace "regrasp" nogil:
         void set_object_attached(int body, const double* T) except +
         void release_object()
         void add_self_pair(int a, int b) except +
+        int group_size(int where)
+        int cover_nodes(int where, int idx, double* out, int max_nodes) except +
         void finalize()
         void compute_reach()
         void body_poses(const double* q, double* out)
@@ -210,6 +213,17 @@ cdef class CollisionWorld:
         n = <int>self.w.finger.size()
         self.w.add_self_pair(_index(a, "a", n), _index(b, "b", n))
 
+    def sphere_cover(self, where, index):
+        """The sphere cover of a geometry (`where` 0 robot, 1 environment, 2 object) as an
+        (n, 6) array of tree nodes: centre (geometry frame), radius, left and right child
+        rows (-1 at a leaf), row 0 the root; (0, 6) when the shape has none."""
+        cdef int c_where = _integer(where, "where", ROBOT, OBJECT)
+        cdef int c_index = _index(index, "index", self.w.group_size(c_where))
+        cdef int n = self.w.cover_nodes(c_where, c_index, NULL, 0)
+        cdef cnp.ndarray out = np.zeros((max(n, 1), 6), dtype=np.float64)
+        self.w.cover_nodes(c_where, c_index, <double*>out.data, n)
+        return out[:n]
+
     def set_finger(self, geom, bint is_finger):
         """Mark a robot geometry as a finger: it may touch the object when that is allowed."""
         cdef int g = _index(geom, "geom", <int>self.w.finger.size())
@@ -255,6 +269,14 @@ cdef class CollisionWorld:
             return self.w.object_touch_table
         def __set__(self, bint v):
             self.w.object_touch_table = v
+
+    property use_sphere_covers:
+        """Whether a pair's sphere covers are tested before Coal (they only ever spare Coal a
+        pair that is apart: the verdicts are the same either way)."""
+        def __get__(self):
+            return self.w.use_covers
+        def __set__(self, bint v):
+            self.w.use_covers = v
 
     property checks:
         """State checks performed so far."""

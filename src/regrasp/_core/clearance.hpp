@@ -367,7 +367,7 @@ class Clearance {
     const Tf& tb = tf_b(p);
     const coal::Transform3s t1(ta.R, ta.p), t2(tb.R, tb.p);
     // started where the pair's last GJK run (a check's or a certificate's) ended
-    World::GjkStart& start = world_->gjk_start(p.kind, p.slot_a, p.slot_b);
+    World::PairMemo& start = world_->gjk_start(p.kind, p.slot_a, p.slot_b);
     auto between = [&](const coal::CollisionGeometry* x, const coal::CollisionGeometry* y) {
       coal::DistanceRequest req(false, false);  // no nearest points, no penetration depth (0 when touching)
       req.gjk_initial_guess = coal::GJKInitialGuess::CachedGuess;

@@ -19,6 +19,8 @@
 #include <string>
 #include <vector>
 
+#include "spheres.hpp"
+
 namespace regrasp {
 
 using Vec3 = Eigen::Vector3d;
@@ -125,6 +127,7 @@ struct Geom {
   Vec3 h_local = Vec3::Zero();
   double radius = 0.0;          // bounding-sphere radius about the geometry frame's origin
   std::shared_ptr<coal::CollisionGeometry> hull;  // convex hull of a mesh (contains it), or null
+  std::shared_ptr<const SphereTree> cover;        // balls over the shape's hull (spheres.hpp), or null
 };
 
 // Separating-axis test of two oriented boxes (centre, axes as columns, half extents).
@@ -164,7 +167,29 @@ inline Aabb world_aabb(const Geom& g, const Tf& T) {
   return Aabb{c - h - Vec3::Constant(pad), c + h + Vec3::Constant(pad)};
 }
 
-inline void finish_geom(Geom& g) {
+// The shape's sphere cover: over its hull for a mesh, over a polytope that contains it
+// for a box or cylinder; none for a shape without volume.
+inline std::shared_ptr<const SphereTree> make_cover(const Geom& g) {
+  const coal::CollisionGeometry& shape = *g.shape;
+  switch (shape.getNodeType()) {
+    case coal::GEOM_BOX:
+      return CoverBuilder::build(CoverBuilder::box_points(static_cast<const coal::Box&>(shape).halfSide));
+    case coal::GEOM_CYLINDER: {
+      const auto& cyl = static_cast<const coal::Cylinder&>(shape);
+      return CoverBuilder::build(CoverBuilder::cylinder_points(cyl.radius, cyl.halfLength));
+    }
+    case coal::GEOM_SPHERE:
+      return CoverBuilder::single(static_cast<const coal::Sphere&>(shape).radius);
+    default:
+      break;
+  }
+  const auto* hull = dynamic_cast<const coal::ConvexBase*>(g.hull.get());
+  if (hull == nullptr) return nullptr;  // a flat or degenerate mesh: Coal alone
+  std::vector<Vec3> pts((*hull->points).begin(), (*hull->points).begin() + hull->num_points);
+  return CoverBuilder::build(pts);
+}
+
+inline void finish_geom(Geom& g, bool with_cover) {
   g.shape->computeLocalAABB();
   const coal::AABB& box = g.shape->aabb_local;
   g.c_local = (box.min_ + box.max_) * 0.5;
@@ -174,6 +199,7 @@ inline void finish_geom(Geom& g) {
   g.radius = far.norm();
   auto* bvh = dynamic_cast<coal::BVHModelBase*>(g.shape.get());
   if (bvh != nullptr && bvh->convex) g.hull = bvh->convex;
+  if (with_cover) g.cover = make_cover(g);
 }
 
 inline std::shared_ptr<coal::CollisionGeometry> make_primitive(int kind, const double* params) {
@@ -247,6 +273,7 @@ class World {
   static constexpr double kLiftedTableClearance = 1e-3;  // m, object vs table while lifted
   double gripper = 0.0;    // finger-joint value
   long long checks = 0;    // state checks performed
+  bool use_covers = true;  // the sphere covers' test before Coal's (off: Coal alone, the same verdicts)
 
 
   // ---- plain-pointer facade for the Cython boundary (4x4 matrices row-major)
@@ -267,12 +294,14 @@ class World {
   }
   int num_bodies() const { return chain.joints.empty() ? 1 : (int)chain.joints.size(); }
 
-  static Geom make(int body, const double* T, std::shared_ptr<coal::CollisionGeometry> shape) {
+  // Robot and object shapes get a sphere cover; the environment's stay without (a pair
+  // is tested with the moving shape's cover against the obstacle itself).
+  static Geom make(int body, const double* T, std::shared_ptr<coal::CollisionGeometry> shape, bool with_cover) {
     Geom g;
     g.body = body;
     g.local = tf_from_rowmajor(T);
     g.shape = std::move(shape);
-    finish_geom(g);
+    finish_geom(g, with_cover);
     return g;
   }
   int add_geom(int where, int body, const double* T, int kind, const double* params,
@@ -280,18 +309,18 @@ class World {
     auto shape = kind == 3 ? make_mesh(vertices, nv, triangles, nt) : make_primitive(kind, params);
     if (where == 0) {
       if (body < 0 || body >= num_bodies()) throw std::out_of_range("geometry body out of range");
-      robot.push_back(make(body, T, shape));
+      robot.push_back(make(body, T, shape, true));
       finger.push_back(0);
       robot_env_skip.push_back(0);
       return (int)robot.size() - 1;
     }
     if (where == 1) {
-      env.push_back(make(0, T, shape));
+      env.push_back(make(0, T, shape, false));
       env_is_table.push_back(table ? 1 : 0);
       refresh_env();
       return (int)env.size() - 1;
     }
-    object.push_back(make(0, T, shape));
+    object.push_back(make(0, T, shape, true));
     return (int)object.size() - 1;
   }
   void clear_object() { object.clear(); object_mode = OBJECT_NONE; compute_reach(); }
@@ -304,6 +333,24 @@ class World {
     compute_reach();
   }
   void release_object() { object_mode = OBJECT_NONE; compute_reach(); }
+  // The sphere cover of geometry `idx` of group `where` (0 robot, 1 env, 2 object) as
+  // rows (centre x y z, radius, left, right) in the geometry's frame; returns the node
+  // count (0: no cover) and writes at most `max_nodes` rows.
+  int group_size(int where) const { return (int)(where == 0 ? robot.size() : (where == 1 ? env.size() : object.size())); }
+  int cover_nodes(int where, int idx, double* out, int max_nodes) const {
+    const std::vector<Geom>& group = where == 0 ? robot : (where == 1 ? env : object);
+    if (idx < 0 || idx >= (int)group.size()) throw std::out_of_range("geometry index out of range");
+    const auto& cover = group[idx].cover;
+    if (!cover) return 0;
+    const int n = (int)cover->nodes.size();
+    for (int k = 0; k < std::min(n, max_nodes); ++k) {
+      const SphereNode& s = cover->nodes[k];
+      double* row = out + 6 * k;
+      row[0] = s.c(0), row[1] = s.c(1), row[2] = s.c(2), row[3] = s.r;
+      row[4] = s.left, row[5] = s.right;
+    }
+    return n;
+  }
   void add_self_pair(int a, int b) {
     if (a < 0 || b < 0 || a >= (int)robot.size() || b >= (int)robot.size()) throw std::out_of_range("self pair index");
     self_pairs.emplace_back(a, b);
@@ -397,16 +444,20 @@ class World {
     }
   }
 
-  // Per checked pair, where the last GJK run on its hulls ended: successive states of a
-  // search are close, so that direction (and the support vertices found along it) starts
-  // the next run a step or two from its answer. Only the start changes, not the verdict.
-  struct GjkStart {
+  // Per checked pair, what its last narrow phase left. Where the last GJK run on its hulls
+  // ended: successive states of a search are close, so that direction (and the support
+  // vertices found along it) starts the next run a step or two from its answer. And the
+  // mesh triangles of its last contact (-1: none, or not a mesh): tried first, a witness
+  // that still touches proves the contact without the hull test or the mesh's BVH. Only
+  // the work changes, not the verdict.
+  struct PairMemo {
     coal::Vec3s ray{1.0, 0.0, 0.0};
     coal::support_func_guess_t hint = coal::support_func_guess_t::Zero();
+    int tri_a = -1, tri_b = -1;
     // the direction to start from: a touching pair's last ray may be (nearly) zero
     coal::Vec3s guess() const { return ray.squaredNorm() > 1e-24 ? ray : coal::Vec3s(1.0, 0.0, 0.0); }
   };
-  mutable std::vector<GjkStart> gjk_start_;  // by pair_slot()
+  mutable std::vector<PairMemo> gjk_start_;  // by pair_slot()
   static constexpr double kGjkTolerance = 1e-6;  // Coal's default GJK tolerance (m)
 
   // Index of a pair in gjk_start_: robot-env, self, robot-object, object-env blocks.
@@ -419,10 +470,30 @@ class World {
       default: return nr * ne + ns + object.size() * nr + (size_t)a * ne + b;
     }
   }
-  GjkStart& gjk_start(int kind, int a, int b) const {
+  PairMemo& gjk_start(int kind, int a, int b) const {
     const size_t need = robot.size() * env.size() + self_pairs.size() + object.size() * (robot.size() + env.size());
-    if (gjk_start_.size() != need) gjk_start_.assign(need, GjkStart{});
+    if (gjk_start_.size() != need) gjk_start_.assign(need, PairMemo{});
     return gjk_start_[pair_slot(kind, a, b)];
+  }
+
+  // Whether the shapes' sphere covers prove them farther apart than `gap`: the moving
+  // shape's cover against the other shape (analytically for a primitive, else against
+  // its cover or its box).
+  static bool covers_apart(const Geom& a, const Tf& ta, const Geom& b, const Tf& tb, double gap) {
+    thread_local std::vector<std::pair<int, int>> stack;
+    auto tree = [](const Geom& g) { return g.cover.get(); };
+    const Geom* x = &a;
+    const Geom* y = &b;
+    const Tf* tx = &ta;
+    const Tf* ty = &tb;
+    if (!tree(a) || (tree(b) && is_primitive(*a.shape) && !is_primitive(*b.shape))) {
+      std::swap(x, y);
+      std::swap(tx, ty);
+    }
+    if (!tree(*x)) return false;
+    const Mat3 R = ty->R.transpose() * tx->R;  // x's frame into y's
+    const Vec3 t = ty->R.transpose() * (tx->p - ty->p);
+    return cover_clear(*tree(*x), R, t, *y->shape, tree(*y), y->c_local, y->h_local, gap, stack);
   }
 
   // Exact contact test behind two conservative filters: oriented boxes, then convex
@@ -430,16 +501,36 @@ class World {
   // With `margin` > 0, shapes closer than `margin` count as touching. A yes/no answer
   // needs no contact point or penetration depth (no EPA), and GJK may stop at the first
   // plane that separates the shapes by more than the margin.
-  static bool exact(const Geom& a, const Tf& ta, const Geom& b, const Tf& tb, double margin = 0.0,
-                    GjkStart* start = nullptr) {
+  // Shape g as tested against a pair's witness: its triangle `tri` when g is a mesh (null
+  // when it has none), the shape itself otherwise.
+  static const coal::CollisionGeometry* witness_part(const Geom& g, int tri, coal::TriangleP& store) {
+    const auto* bvh = dynamic_cast<const coal::BVHModelBase*>(g.shape.get());
+    if (bvh == nullptr) return g.shape.get();
+    if (tri < 0 || tri >= (int)bvh->num_tris) return nullptr;
+    const coal::Triangle& t = (*bvh->tri_indices)[tri];
+    const auto& v = *bvh->vertices;
+    store = coal::TriangleP(v[t[0]], v[t[1]], v[t[2]]);
+    return &store;
+  }
+
+  bool exact(const Geom& a, const Tf& ta, const Geom& b, const Tf& tb, double margin = 0.0,
+             PairMemo* start = nullptr) const {
     const Vec3 grown = a.h_local.array() + margin;
     if (!obb_overlap(ta.R * a.c_local + ta.p, ta.R, grown, tb.R * b.c_local + tb.p, tb.R, b.h_local)) return false;
+    if (use_covers && covers_apart(a, ta, b, tb, margin + kGjkTolerance)) return false;
     coal::CollisionRequest req;
     req.enable_contact = false;
     req.security_margin = margin;
     req.distance_upper_bound = margin + kGjkTolerance;  // beyond it Coal's own answer is "apart" too
     coal::CollisionResult res;
     coal::Transform3s t1(ta.R, ta.p), t2(tb.R, tb.p);
+    if (start != nullptr && (start->tri_a >= 0 || start->tri_b >= 0)) {
+      coal::TriangleP wa, wb;
+      const coal::CollisionGeometry* xa = witness_part(a, start->tri_a, wa);
+      const coal::CollisionGeometry* xb = witness_part(b, start->tri_b, wb);
+      if (xa != nullptr && xb != nullptr && coal::collide(xa, t1, xb, t2, req, res) > 0) return true;
+      res.clear();
+    }
     if (a.hull || b.hull) {
       const coal::CollisionGeometry* ga = a.hull ? a.hull.get() : a.shape.get();
       const coal::CollisionGeometry* gb = b.hull ? b.hull.get() : b.shape.get();
@@ -457,7 +548,12 @@ class World {
       res.clear();
       req.gjk_initial_guess = coal::GJKInitialGuess::DefaultGuess;
     }
-    return coal::collide(a.shape.get(), t1, b.shape.get(), t2, req, res) > 0;
+    const bool hit = coal::collide(a.shape.get(), t1, b.shape.get(), t2, req, res) > 0;
+    if (hit && start != nullptr && res.numContacts() > 0) {
+      start->tri_a = res.getContact(0).b1;
+      start->tri_b = res.getContact(0).b2;
+    }
+    return hit;
   }
 
   // Checks the pose last set by place(); stops at the first contact unless `all` is given.
