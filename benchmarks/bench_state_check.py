@@ -26,7 +26,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_motion  # noqa: E402  (the benchmark's query loading)
 
-from regrasp import collision  # noqa: E402
 
 
 def states_near(path: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -68,7 +67,7 @@ def main(argv: list[str] | None = None) -> None:
             print(f"{q.name:24s} not solved: skipped", flush=True)
             continue
         states = states_near(np.asarray(result.path), np.random.default_rng(0))
-        world = collision.built_checker(problem.scene.robot, problem.scene.table, problem.scene.obstacles).world
+        world = problem.scene.make_checker().world
         has_covers = hasattr(world, "use_sphere_covers")
         row = []
         verdicts = None

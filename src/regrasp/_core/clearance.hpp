@@ -162,6 +162,11 @@ class Clearance {
       // the shapes' bounding boxes first (cheap, and most pairs end there), their hulls
       // only when the boxes are close enough to shorten the certificate
       double d = box_distance(pr) - pr.margin - kSlack;
+      // the sphere covers, when they prove the pair as far as the certificate needs (the
+      // pair does not shorten it), spare the hulls' GJK distance
+      if (d < best * rate && world_->use_covers &&
+          World::covers_apart(geom_a(pr), tf_a(pr), geom_b(pr), tf_b(pr), best * rate + pr.margin + kSlack))
+        d = best * rate;
       if (d < best * rate) d = std::max(d, lower_distance(pr) - pr.margin - kSlack);
       if (!(d > 0.0)) {
         first_pair_ = p;
