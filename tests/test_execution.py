@@ -253,3 +253,27 @@ def test_the_look_where_the_object_landed_keeps_the_plans_pose_unless_the_landin
         fit = _landing_fit(model, robot.observe(q), planned, landing)
         shift, turn = _offset(fit, planned if planned_is_right else truth)
         assert shift < 0.005 and turn < math.radians(2.0), (name, shift, math.degrees(turn))
+
+
+@pytest.mark.slow
+def test_a_landing_held_on_a_level_grasp_keeps_the_plans_yaw_and_finds_the_shift():
+    """A hand that held the object as planned on a level closing line cannot have turned it
+    about the vertical: the look where it landed reads only where it lies (random-can and
+    random-dispenser, Table I: fits 6° and 103° off re-planned objects placed on their goals)."""
+    from regrasp.execution import _landing_shift, _level_grasp, _model, _offset
+    from regrasp.perception import table_plane_from_spec
+
+    spec = load_scene(shared_path("scenes", "direct-can.json"))
+    robot = RigidSimulation(spec, seed=0)
+    q = robot.scene.q_init.copy()
+    planned = spec.object.start.copy()
+    model = _model(spec, robot.observe(q), planned, table_plane_from_spec(spec.table), ORACLE)
+    for shift_xy in ((0.0, 0.0), (0.015, -0.01)):
+        truth = _turned(planned, 0.0, shift_xy)
+        robot._pose = truth
+        fit = _landing_shift(model, robot.observe(q), planned)
+        shift, turn = _offset(fit, truth)
+        assert shift < 0.003 and turn == pytest.approx(0.0, abs=1e-9), (shift_xy, shift)
+    side, top = np.eye(4), np.eye(4)
+    top[:3, :3] = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])   # closing axis (y) made vertical
+    assert _level_grasp(planned, side) and not _level_grasp(planned, top) and not _level_grasp(planned, None)

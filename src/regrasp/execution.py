@@ -37,7 +37,7 @@ from .kinematics import grasp_pose
 from .perception.object_model import build_object_model
 from .perception import ComPredictor, GraspPredictor, PointCloud, table_plane_from_spec
 from .planner import RegraspPlanner, RegraspSettings
-from .perception.registration import register_planar
+from .perception.registration import register_planar, register_shift
 from .scene import Scene
 from .specs import ObjectObservation, SceneSpec
 from .trajectory import Plan, PlanStatus, Segment
@@ -68,6 +68,10 @@ WIDE_SEARCH_POINTS = 300
 is a whole registration); the best is then refined on the whole view."""
 WIDE_TIE_FRACTION = 0.01
 """A wide-search fit must explain this much more of the view to replace the near one."""
+LEVEL_CLOSING_Z = 0.2
+"""A grasp whose closing axis (world) has at most this vertical component holds the
+object on a level line: a slip between its pads turns the object about that line or
+moves it in the pads' plane, and neither changes the yaw it is set down with."""
 
 
 class RunStatus:
@@ -148,6 +152,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
     reaches_goal = False                       # whether that plan ends at the goal (a reveal does not)
     delivered = False                          # a plan set the object down at its goal (a look may have missed it)
     landing: Transform | None = None           # where the object will land, as the look in the hand saw it
+    held_as_planned = False                    # the last look in the hand saw the object on its planned grasp
 
     reference: tuple[ObjectObservation, Transform, object] | None = None
     estimates = _LookEstimates(spec, robot, settings, com_predictor, seed)
@@ -219,6 +224,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             fit = _register(reference_model(), in_hand, held)
             seen = None if fit is None else fit.pose
             shift, turn = _offset(seen, held) if seen is not None else (0.0, 0.0)
+            held_as_planned = seen is not None and shift <= ACCEPT_M and turn <= ACCEPT_RAD
             if shift > ACCEPT_M or turn > ACCEPT_RAD:
                 landing = _landing(scene, data, hand, seen, queue)
                 say(f"the object sits {shift * 1000:.1f} mm / {math.degrees(turn):.1f} deg off the planned grasp in "
@@ -229,9 +235,12 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             model = reference_model()
             last = _observation(robot, q)
             observations += 1
-            fit = _landing_fit(model, last, segment.object_pose, landing)
+            if held_as_planned and _level_grasp(segment.object_pose, segment.grasp):
+                fit = _landing_shift(model, last, segment.object_pose)
+            else:
+                fit = _landing_fit(model, last, segment.object_pose, landing)
             miss = _offset(fit, segment.object_pose) if fit is not None else (0.0, 0.0)
-            landing = None
+            landing, held_as_planned = None, False
             if miss[0] <= GOAL_TOLERANCE_M and miss[1] <= GOAL_TOLERANCE_RAD:
                 executed.append(segment)
                 continue
@@ -321,6 +330,27 @@ def _landing_fit(model, view: ObjectObservation, planned: Transform, landing: Tr
     if near is None or (other is not None and other.inlier_fraction > near.inlier_fraction + WIDE_TIE_FRACTION):
         near = other
     return None if near is None else near.pose
+
+
+def _level_grasp(pose: Transform, grasp: Transform | None) -> bool:
+    """Whether `grasp` on the object at `pose` closes along a level line (`LEVEL_CLOSING_Z`)."""
+    return grasp is not None and abs(float((pose[:3, :3] @ grasp[:3, 1])[2])) <= LEVEL_CLOSING_Z
+
+
+def _landing_shift(model, view: ObjectObservation, planned: Transform) -> Transform | None:
+    """Where the look after the plan's last release sees an object that the look in the
+    hand saw on its planned grasp, held on a level closing line: at the plan's yaw (the
+    hand fixed it: `LEVEL_CLOSING_Z`), shifted to where the view lies.
+
+    Why not the camera's yaw: the model is one earlier view, and a fit leans toward
+    showing the model's seen side to the camera. A dispenser (a round body, a small
+    nozzle) set down on its goal fitted 16° off near the plan's pose and 103° off in the
+    wide search (random-dispenser seed 2, Table I); a can, whose yaw no view can tell,
+    fitted 6.3° off (random-can seed 0). Both times the loop re-planned a placed object,
+    and the re-plan turned it off its goal by what the look had misread."""
+    if len(view.points) < MIN_VIEW_POINTS:
+        return None
+    return register_shift(model, view.points, planned).pose
 
 
 def _landing(scene: Scene, data, hand: Transform, seen: Transform, rest: list[Segment]) -> Transform | None:

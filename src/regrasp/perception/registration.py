@@ -20,7 +20,7 @@ from ..errors import InvalidArgumentError
 from ..geometry import Transform
 from .object_model import ObjectModel
 
-__all__ = ["PlanarFit", "register_planar"]
+__all__ = ["PlanarFit", "register_planar", "register_shift"]
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -88,6 +88,38 @@ def register_planar(model: ObjectModel, points_world: np.ndarray, initial: Trans
     best = max(f.inlier_fraction for f in fits)
     tied = [f for f in fits if f.inlier_fraction >= best - TIE_FRACTION]
     return min(tied, key=lambda f: float(np.abs(_planar_offset(initial, f.pose) * [1.0, 1.0, PRIOR_LEVER_M]).sum()))
+
+
+def register_shift(model: ObjectModel, points_world: np.ndarray, initial: Transform, *, iterations: int = 40,
+                   trim: float = 0.8, tolerance_m: float = 1e-5) -> PlanarFit:
+    """Like `register_planar`, but only x and y move: the yaw is `initial`'s.
+
+    For a look whose yaw something surer than the camera fixes (a hand that held the
+    object on a horizontal closing line cannot have turned it about the vertical): a
+    model built from one view leans a fit toward showing its seen side to the camera,
+    and for a nearly round object that lean is all the yaw the view "sees"."""
+    pts = np.asarray(points_world, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 10 or not np.isfinite(pts).all():
+        raise InvalidArgumentError("points_world", "must be a finite (N>=10, 3) array", value=pts.shape)
+    reference, _ = _reference(model)
+    tree = cKDTree(reference)
+    pose = np.asarray(initial, dtype=float).copy()
+    rms, done = math.inf, 0
+    for done in range(1, iterations + 1):
+        local = (pts - pose[:3, 3]) @ pose[:3, :3]
+        dist, idx = tree.query(local)
+        keep = (dist <= np.quantile(dist, trim)) & (dist <= NEAR_M)
+        if keep.sum() < 10:
+            keep = dist <= np.quantile(dist, trim)
+        step = pose[:3, :3] @ (local[keep] - reference[idx[keep]]).mean(axis=0)   # world-frame mean residual
+        pose[:2, 3] += step[:2]
+        new_rms = float(np.sqrt(np.mean(dist[keep] ** 2)))
+        converged = abs(rms - new_rms) < tolerance_m and float(np.hypot(*step[:2])) < tolerance_m
+        rms = new_rms
+        if converged:
+            break
+    on_model = float(np.mean(tree.query((pts - pose[:3, 3]) @ pose[:3, :3])[0] <= COVER_M))
+    return PlanarFit(pose=pose, rms_m=rms, inlier_fraction=on_model, iterations=done)
 
 
 NEAR_M = 0.01
