@@ -188,3 +188,18 @@ def test_regrasp_check_verifies_the_limits_of_a_timed_plan(plan, fetch):
         Segment(mode=s.mode, action=s.action, holding=s.holding, path=s.path, object_pose=s.object_pose,
                 grasp=s.grasp, time_from_start=0.4 * s.time_from_start) for s in timed.segments))
     assert check_plan(spec, fast, true_com=False).codes & timing_codes == {"velocity_limit", "acceleration_limit"}
+
+
+def test_a_joint_is_timed_no_faster_than_its_effort_holds_against_its_damping(fetch, limits):
+    """The Fetch's wrist roll (7.36 N·m, 5 N·m·s/rad) cannot reach the URDF's 2.268 rad/s:
+    its limit is the share of effort over damping; joints that can reach theirs keep them."""
+    from regrasp.timing import SUSTAINED_EFFORT_SHARE
+
+    model = fetch.model
+    for jid, name, v in zip(fetch.joint_ids(), fetch.planning_joints, limits.velocity):
+        idx = model.joints[jid].idx_v
+        urdf, sustained = model.velocityLimit[idx], SUSTAINED_EFFORT_SHARE * model.effortLimit[idx] / model.damping[idx]
+        assert v == pytest.approx(min(urdf, sustained)), name
+    wrist = limits.velocity[list(fetch.planning_joints).index("wrist_roll_joint")]
+    assert wrist == pytest.approx(SUSTAINED_EFFORT_SHARE * 7.36 / 5.0) and wrist < 2.268
+    assert limits.velocity[list(fetch.planning_joints).index("shoulder_pan_joint")] == pytest.approx(1.256)

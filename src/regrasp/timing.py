@@ -29,6 +29,14 @@ the shoulder, elbow and forearm joints, 2.5 rad/s² for the wrist. At 1.5 rad/s�
 shoulder a hand 0.8 m out accelerates ≲ 1.2 m/s², an eighth of gravity, so inertia adds
 little to the torque a grasp must carry; any joint reaches its top speed within ~1 s.
 Other robots' joints default to `DEFAULT_ACCELERATION` (1.5 rad/s², 0.5 m/s²).
+
+A joint's velocity limit is also capped at the speed its effort can hold against its
+own viscous damping (`SUSTAINED_EFFORT_SHARE` of effort / damping, both from the URDF):
+a joint whose damping at the URDF's top speed would take more than its effort cannot
+move that fast at all. On the Fetch only the wrist roll is capped (7.36 N·m against
+5 N·m·s/rad: 1.47 rad/s at full effort, 1.32 at the share, below the URDF's 2.268); timed
+at 2.2 rad/s it fell 0.77 rad behind its command in the simulator and the fingers swept
+a pan 5 cm across the table (rearrange-pan seed 1, Table I).
 """
 
 from __future__ import annotations
@@ -56,6 +64,10 @@ FETCH_ACCELERATION_LIMITS: Mapping[str, float] = {
 }
 """Acceleration limits (rad/s², m/s² for the torso) we choose for the Fetch's planning joints."""
 DEFAULT_ACCELERATION = {"revolute": 1.5, "prismatic": 0.5}
+SUSTAINED_EFFORT_SHARE = 0.9
+"""Share of a joint's effort its damping may take at the top speed; the rest is left for
+accelerating the arm and carrying the held object (for the Fetch's wrist roll, 0.74 N·m
+against about 0.13 N·m to accelerate it at 2.5 rad/s² and the grasp's ≲ 0.05 N·m)."""
 """rad/s² and m/s² for joints of other robots."""
 GRID_PER_STEP = 3
 """TOPP-RA grid points per waypoint interval."""
@@ -91,7 +103,8 @@ class TimingLimits:
     @classmethod
     def for_robot(cls, robot: RobotModel, *, velocity_scale: float = 1.0,
                   acceleration_scale: float = 1.0) -> TimingLimits:
-        """The URDF's velocity limits and our acceleration limits, each scaled by a factor in (0, 1]."""
+        """The URDF's velocity limits (capped where the effort cannot hold them against the
+        damping) and our acceleration limits, each scaled by a factor in (0, 1]."""
         for name, value in (("velocity_scale", velocity_scale), ("acceleration_scale", acceleration_scale)):
             if not (math.isfinite(value) and 0 < value <= 1):
                 raise InvalidArgumentError(name, "must be in (0, 1]", value=value)
@@ -101,12 +114,22 @@ class TimingLimits:
             v = float(robot.model.velocityLimit[joint.idx_v])
             if not (math.isfinite(v) and v > 0):
                 raise InvalidArgumentError("velocity", f"joint {name} has no usable URDF velocity limit", value=v)
-            vel.append(v)
+            vel.append(min(v, _sustained_velocity(robot.model, joint.idx_v)))
             kind = "prismatic" if joint.shortname().startswith("JointModelP") else "revolute"
             acc.append(FETCH_ACCELERATION_LIMITS.get(name, DEFAULT_ACCELERATION[kind]) if robot.name == "fetch"
                        else DEFAULT_ACCELERATION[kind])
         return cls(joint_names=tuple(robot.planning_joints), velocity=velocity_scale * np.array(vel),
                    acceleration=acceleration_scale * np.array(acc))
+
+
+def _sustained_velocity(model, idx_v: int) -> float:
+    """The fastest a joint moves with `SUSTAINED_EFFORT_SHARE` of its URDF effort spent
+    on its URDF damping (inf when the URDF gives no damping or no effort)."""
+    damping = float(model.damping[idx_v])
+    effort = float(model.effortLimit[idx_v])
+    if not (damping > 0 and math.isfinite(effort) and effort > 0):
+        return math.inf
+    return SUSTAINED_EFFORT_SHARE * effort / damping
 
 
 @dataclass(frozen=True, kw_only=True)
