@@ -2,7 +2,11 @@
 import json, glob, re, os
 R = "benchmarks/results/physics_execute/720d751"
 order = ["random-dispenser-s0", "random-dispenser-s2", "rearrange-pan-s1", "random-can-s0",
-         "direct-can-s0", "direct-cereal-s0", "rearrange-bar-box-s0", "rearrange-hammer-far-s0"]
+         "direct-can-s0", "direct-cereal-s0", "rearrange-bar-box-s0", "rearrange-hammer-far-s0",
+         "direct-can-s1", "direct-cereal-s1", "rearrange-bar-box-s1", "rearrange-hammer-far-s1",
+         "direct-can-s2", "direct-cereal-s2", "rearrange-bar-box-s2", "rearrange-hammer-far-s2",
+         "rearrange-caliper-s2", "rearrange-wrench-s0", "random-remote-s1", "random-tissue-box-s2"]
+order = [n for n in order if os.path.exists(f"{R}/{n}.check.txt")]
 for name in order:
     d = json.load(open(f"{R}/{name}.run.json"))
     ge = d["goal_error"]; jumps = d["executed"].get("stats", {}).get("observed_jumps") or []
