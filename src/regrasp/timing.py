@@ -64,11 +64,11 @@ FETCH_ACCELERATION_LIMITS: Mapping[str, float] = {
 }
 """Acceleration limits (rad/s², m/s² for the torso) we choose for the Fetch's planning joints."""
 DEFAULT_ACCELERATION = {"revolute": 1.5, "prismatic": 0.5}
+"""rad/s² and m/s² for joints of other robots."""
 SUSTAINED_EFFORT_SHARE = 0.9
 """Share of a joint's effort its damping may take at the top speed; the rest is left for
 accelerating the arm and carrying the held object (for the Fetch's wrist roll, 0.74 N·m
 against about 0.13 N·m to accelerate it at 2.5 rad/s² and the grasp's ≲ 0.05 N·m)."""
-"""rad/s² and m/s² for joints of other robots."""
 GRID_PER_STEP = 3
 """TOPP-RA grid points per waypoint interval."""
 DUPLICATE_TOL = 1e-9
