@@ -37,7 +37,7 @@ from .kinematics import grasp_pose
 from .perception.object_model import build_object_model
 from .perception import ComPredictor, GraspPredictor, PointCloud, table_plane_from_spec
 from .planner import RegraspPlanner, RegraspSettings
-from .perception.registration import register_planar, register_shift
+from .perception.registration import register_all_round, register_planar, register_shift
 from .scene import Scene
 from .specs import ObjectObservation, SceneSpec
 from .trajectory import Plan, PlanStatus, Segment
@@ -68,6 +68,10 @@ WIDE_SEARCH_POINTS = 300
 is a whole registration); the best is then refined on the whole view."""
 WIDE_TIE_FRACTION = 0.01
 """A wide-search fit must explain this much more of the view to replace the near one."""
+YAW_SURE_MARGIN = 0.03
+"""A look in the hand tells the object's yaw when its fit puts at least this much more of
+the view on the model than any turn 45° or more from it (`PlanarFit.yaw_margin`); a level
+grasp then keeps that yaw to where the object lands."""
 LEVEL_CLOSING_Z = 0.2
 """A grasp whose closing axis (world) has at most this vertical component holds the
 object on a level line: a slip between its pads turns the object about that line or
@@ -153,6 +157,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
     delivered = False                          # a plan set the object down at its goal (a look may have missed it)
     landing: Transform | None = None           # where the object will land, as the look in the hand saw it
     held_as_planned = False                    # the last look in the hand saw the object on its planned grasp
+    hand_tells_yaw = False                     # ... and its view told the object's yaw (`YAW_SURE_MARGIN`)
 
     reference: tuple[ObjectObservation, Transform, object] | None = None
     estimates = _LookEstimates(spec, robot, settings, com_predictor, seed)
@@ -221,10 +226,11 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             held = hand @ invert(segment.grasp)
             in_hand = _observation(robot, q)
             observations += 1
-            fit = _register(reference_model(), in_hand, held)
+            fit = _register_in_hand(reference_model(), in_hand, held)
             seen = None if fit is None else fit.pose
             shift, turn = _offset(seen, held) if seen is not None else (0.0, 0.0)
             held_as_planned = seen is not None and shift <= ACCEPT_M and turn <= ACCEPT_RAD
+            hand_tells_yaw = fit is not None and (fit.yaw_margin or 0.0) >= YAW_SURE_MARGIN
             if shift > ACCEPT_M or turn > ACCEPT_RAD:
                 landing = _landing(scene, data, hand, seen, queue)
                 say(f"the object sits {shift * 1000:.1f} mm / {math.degrees(turn):.1f} deg off the planned grasp in "
@@ -235,12 +241,15 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             model = reference_model()
             last = _observation(robot, q)
             observations += 1
-            if held_as_planned and _level_grasp(segment.object_pose, segment.grasp):
+            level = _level_grasp(segment.object_pose, segment.grasp)
+            if level and held_as_planned:
                 fit = _landing_shift(model, last, segment.object_pose)
+            elif level and landing is not None and hand_tells_yaw:
+                fit = _landing_near(model, last, landing)
             else:
                 fit = _landing_fit(model, last, segment.object_pose, landing)
             miss = _offset(fit, segment.object_pose) if fit is not None else (0.0, 0.0)
-            landing, held_as_planned = None, False
+            landing, held_as_planned, hand_tells_yaw = None, False, False
             if miss[0] <= GOAL_TOLERANCE_M and miss[1] <= GOAL_TOLERANCE_RAD:
                 executed.append(segment)
                 continue
@@ -287,6 +296,20 @@ def _register(model, view: ObjectObservation, initial: Transform, *, on_table: b
     return _register_on_table(model, view, initial) if on_table else register_planar(model, view.points, initial)
 
 
+def _register_in_hand(model, view: ObjectObservation, held: Transform):
+    """The registration (`PlanarFit`, with its `yaw_margin`) of the look at the object in
+    the hand, searched all the way round in yaw (`register_all_round`), or None when the
+    camera sees too little of it.
+
+    Why all round: closing pads that meet a face at an angle turn the object until it
+    sits flush, by as much as that angle, while the near search keeps a yaw within about
+    16° of the planned grasp; and what the look sees here is carried to where the object
+    lands (`_landing`)."""
+    if len(view.points) < MIN_VIEW_POINTS:
+        return None
+    return register_all_round(model, view.points, held)
+
+
 def _register_on_table(model, view: ObjectObservation, expected: Transform):
     """The registration (`PlanarFit`) of a look at the object resting on the table, from
     `expected`; when that fit leaves much of the view off the model, also from `expected`
@@ -330,6 +353,23 @@ def _landing_fit(model, view: ObjectObservation, planned: Transform, landing: Tr
     if near is None or (other is not None and other.inlier_fraction > near.inlier_fraction + WIDE_TIE_FRACTION):
         near = other
     return None if near is None else near.pose
+
+
+def _landing_near(model, view: ObjectObservation, landing: Transform) -> Transform | None:
+    """Where the look after the plan's last release sees an object that a level closing
+    line held and the look in the hand saw turned on its grasp, telling the yaw
+    (`YAW_SURE_MARGIN`): registered near where that look said it would land, and nowhere
+    else (no start at the plan's pose, no wide search).
+
+    Why: the hand kept the yaw it was seen with, to within what that look could tell
+    (about 5° for a dispenser: a round body, a small nozzle), and the search near it
+    settles on the view's own yaw. The look on the table alone cannot tell it: a model
+    from one earlier view fits a view from another side best at the wrong yaw (a
+    dispenser the pads had turned 31°: 88 % of the view on the model 64° and 131° from
+    the truth, 85 % at it; random-dispenser seed 1, Table I, placed 1.09 rad off its goal
+    after four re-plans)."""
+    fit = _register(model, view, landing)
+    return None if fit is None else fit.pose
 
 
 def _level_grasp(pose: Transform, grasp: Transform | None) -> bool:
