@@ -181,6 +181,33 @@ def test_an_object_turned_by_the_closing_fingers_is_seen_where_it_lands_and_repl
     assert checked.ok and checked.observed_jumps == tuple(jumps), checked.format()
 
 
+@pytest.mark.slow
+def test_the_robots_own_time_does_not_count_against_the_planning_budget(monkeypatch):
+    """A robot whose every motion takes 1000 s on the clock (slow physics, or a real arm)
+    still gets the whole budget for its plans: the re-plan after the turn it saw in the
+    hand runs, and the cereal is placed within 300 s of planning."""
+    import regrasp.execution as execution
+
+    real = execution.time.perf_counter
+    offset = [0.0]
+
+    class Clock:
+        @staticmethod
+        def perf_counter() -> float:
+            return real() + offset[0]
+
+    class Slow(_TurnsInTheFingers):
+        def execute(self, segment):
+            offset[0] += 1000.0
+            super().execute(segment)
+
+    monkeypatch.setattr(execution, "time", Clock)
+    spec = load_scene(shared_path("scenes", "direct-cereal.json"))
+    report = run(spec, Slow(spec, math.radians(8.0), seed=0), settings=ORACLE, seed=0, time_limit_s=300.0)
+    assert offset[0] >= 1000.0 * len(report.executed.segments)
+    assert report.replans >= 1 and report.status == RunStatus.PLACED, report.reason
+
+
 def _turned(pose: np.ndarray, yaw_rad: float, shift_xy: tuple[float, float]) -> np.ndarray:
     c, s = math.cos(yaw_rad), math.sin(yaw_rad)
     out = pose.copy()

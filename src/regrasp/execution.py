@@ -128,8 +128,9 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
         progress: Callable[[str], None] | None = None) -> RunReport:
     """Observe, plan, execute and re-plan after every slide, on `robot`.
 
-    `time_limit_s` bounds all planning together; each plan gets what is left. The same
-    seed gives the same run (for a deterministic robot).
+    `time_limit_s` bounds all planning together (the plans and the looks' registrations;
+    not the robot's motions or its camera, `_RobotTime`); each plan gets what is left. The
+    same seed gives the same run (for a deterministic robot).
     """
     if not isinstance(robot, Robot):
         raise InvalidArgumentError("robot", "must have observe(q) and execute(segment) methods",
@@ -139,14 +140,19 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
     if not (isinstance(time_limit_s, (int, float)) and math.isfinite(time_limit_s) and time_limit_s > 0):
         raise InvalidArgumentError("time_limit_s", "must be a positive number of seconds", value=time_limit_s)
     say = progress or (lambda msg: log.info("%s", msg))
-    deadline = time.perf_counter() + time_limit_s
+    timed = _RobotTime(robot)
+    started = time.perf_counter()
+
+    def planning_left() -> float:
+        """Seconds of the planning budget left: the wall time since the start less the robot's."""
+        return time_limit_s - (time.perf_counter() - started - timed.spent_s)
     scene = Scene.from_spec(spec)
     data = scene.make_data()
     plane = table_plane_from_spec(spec.table)
     names = scene.robot.planning_joints
     q = scene.q_init.copy()
     pose = spec.object.start.copy()            # the goal's frame, as the robot believes it lies
-    view = _observation(robot, q)
+    view = _observation(timed, q)
     observations = 1
     executed: list[Segment] = []
     plans: list[Plan] = []
@@ -179,7 +185,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
                 return finish(None, None)
             if len(plans) > max_replans:
                 return finish(None if delivered else RunStatus.NO_PLAN, f"still not placed after {max_replans} re-plans")
-            remaining = deadline - time.perf_counter()
+            remaining = planning_left()
             if remaining <= 0:
                 return finish(None if delivered else RunStatus.NO_PLAN,
                               "the run's time limit was spent before the object was placed")
@@ -197,16 +203,16 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
 
                 plan = plan_reveal(current, np.asarray(hidden["reveal_direction_xy"]), settings=settings,
                                    grasp_predictor=grasp_predictor, com_predictor=com, seed=seed + attempt,
-                                   time_limit_s=max(1e-3, deadline - time.perf_counter()))
+                                   time_limit_s=max(1e-3, planning_left()))
             plans.append(plan)
             say(f"plan {attempt + 1}: {plan.status.value}" + (f" ({plan.reason})" if plan.reason else ""))
             if (plan.status is PlanStatus.INFEASIBLE and not hidden and estimates.fused
-                    and len(plans) <= max_replans and deadline > time.perf_counter()):
+                    and len(plans) <= max_replans and planning_left() > 0):
                 # a fused estimate gets surer with every look: a plan infeasible for an
                 # unlucky estimate (one 3-sigma draw) may be feasible for the next one
                 say(f"plan {attempt + 1} is infeasible for a COM estimate of {1000 * estimates.sigma_m:.1f} mm "
                     "sigma: looking again to refine it")
-                view = _observation(robot, q)
+                view = _observation(timed, q)
                 observations += 1
                 continue
             if plan.status is not PlanStatus.SOLVED:
@@ -216,7 +222,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             queue = list(plan.segments)
         segment = queue.pop(0)
         previous = executed[-1].action if executed else None
-        robot.execute(segment)
+        timed.execute(segment)
         q = segment.path[-1].copy()
         if segment.action == ActionKind.LIFT and previous == ActionKind.APPROACH:
             # look at the object in the hand: closing fingers can turn it (flat pads that did
@@ -224,7 +230,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
             executed.append(segment)
             hand = grasp_pose(scene.robot, data, q)
             held = hand @ invert(segment.grasp)
-            in_hand = _observation(robot, q)
+            in_hand = _observation(timed, q)
             observations += 1
             fit = _register_in_hand(reference_model(), in_hand, held)
             seen = None if fit is None else fit.pose
@@ -239,7 +245,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
         if segment.action == ActionKind.RELEASE and previous == ActionKind.PLACE and not queue and reaches_goal:
             # look where the plan left the object: it may have moved in the hand on the way
             model = reference_model()
-            last = _observation(robot, q)
+            last = _observation(timed, q)
             observations += 1
             level = _level_grasp(segment.object_pose, segment.grasp)
             if level and held_as_planned:
@@ -265,7 +271,7 @@ def run(spec: SceneSpec, robot: Robot, *, settings: RegraspSettings = RegraspSet
         # look where the slide left the object
         expected = segment.object_pose
         model = reference_model()
-        view = _observation(robot, q)
+        view = _observation(timed, q)
         observations += 1
         fit = _register_on_table(model, view, expected).pose
         shift, turn = _offset(fit, expected)
@@ -524,7 +530,35 @@ class _LookEstimates:
         return OracleComPredictor(com_world, self._oracle_sigma_m, rng=self._rng)
 
 
-def _observation(robot: Robot, q: np.ndarray) -> ObjectObservation:
+class _RobotTime:
+    """The loop's robot, timed: the seconds its motions and its camera take (`spent_s`)
+    are the robot's, not the planner's, and do not count against the run's planning budget.
+
+    Why: a plan executed in physics takes longer on the clock than it does to plan (a
+    MuJoCo run of the whole Fetch at a loaded machine's pace), and counting it cut short
+    runs whose planning had used a fraction of its budget; the baseline, which plans once
+    and then executes, never paid it."""
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self.spent_s = 0.0
+
+    def observe(self, q: np.ndarray) -> ObjectObservation:
+        start = time.perf_counter()
+        try:
+            return self.robot.observe(q)
+        finally:
+            self.spent_s += time.perf_counter() - start
+
+    def execute(self, segment: Segment) -> None:
+        start = time.perf_counter()
+        try:
+            self.robot.execute(segment)
+        finally:
+            self.spent_s += time.perf_counter() - start
+
+
+def _observation(robot: Robot | _RobotTime, q: np.ndarray) -> ObjectObservation:
     view = robot.observe(q.copy())
     if not isinstance(view, ObjectObservation):
         raise InvalidArgumentError("robot.observe", "must return an ObjectObservation (points and camera pose)",
