@@ -33,7 +33,7 @@ def rows(directory: str, code: str) -> list[str]:
         ge = d["goal_error"] or {"xyz_m": float("nan"), "yaw_rad": float("nan")}
         jumps = d["executed"].get("stats", {}).get("observed_jumps") or []
         check = open(os.path.join(directory, f"{name}.check.txt")).readline().strip()
-        ok = check.endswith(": OK")
+        ok = "): OK" in check
         verdict = "OK" if ok else check.split("): ", 1)[-1].split(" (")[0]
         met = (d["status"] == "placed" and ge["xyz_m"] <= 0.02 and ge["yaw_rad"] <= 0.1 and not d["dropped"]
                and (d["max_tilt_in_hand_rad"] or 0.0) <= 0.05 and ok)
