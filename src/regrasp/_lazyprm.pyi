@@ -139,6 +139,10 @@ def slab_extents(vertices: ArrayLike, grasps: ArrayLike, half_length_m: float,
                  half_height_m: float) -> tuple[np.ndarray, np.ndarray]: ...
 
 
+def nearest_neighbours(points: ArrayLike, queries: ArrayLike, k: int, radius: float,
+                       keep: np.ndarray | None = ...) -> tuple[np.ndarray, np.ndarray]: ...
+
+
 def boxes_clear(points: ArrayLike, hull: ArrayLike, rotations: ArrayLike, origins: ArrayLike, centres: ArrayLike,
                 half_extents: ArrayLike, cell_m: float, free: np.ndarray) -> np.ndarray: ...
 

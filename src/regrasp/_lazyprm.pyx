@@ -1077,6 +1077,48 @@ def slab_extents(vertices, grasps, half_length_m, half_height_m):
     return lo, hi
 
 
+# ------------------------------------------------------------------ nearest neighbours
+# (speed, issue 15: the k-d tree behind the trees' nearest vertex and the roadmap's links)
+
+cdef extern from "_core/nn.hpp" namespace "regrasp" nogil:
+    void nearest_points_core "regrasp::nearest_points"(const double* P, int n, int dim, const unsigned char* keep,
+                                                       const double* Q, int m, int k, double radius, int* nearest,
+                                                       int* knn)
+
+
+def nearest_neighbours(points, queries, k, radius, keep=None):
+    """(nearest (M,), knn (M, k)): the planner's k-d tree over `points` (N, D), asked per row
+    of `queries` (M, D) for the nearest point and the `k` nearest within `radius` (nearest
+    first, ties by index, -1 past the last), points with `keep` (N,) bool False left out.
+    It exists so that tests can hold the index to a brute-force scan."""
+    cdef cnp.ndarray P = np.ascontiguousarray(real_array(points, "points"), dtype=np.float64)
+    cdef cnp.ndarray Q = np.ascontiguousarray(real_array(queries, "queries"), dtype=np.float64)
+    if P.ndim != 2 or P.shape[1] < 1:
+        raise InvalidArgumentError("points", "must be (N, D) with D >= 1", value=np.shape(P))
+    if Q.ndim != 2 or Q.shape[1] != P.shape[1]:
+        raise InvalidArgumentError("queries", f"must be (M, {P.shape[1]}), as points", value=np.shape(Q))
+    if not (np.all(np.isfinite(P)) and np.all(np.isfinite(Q))):
+        raise InvalidArgumentError("points", "points and queries must be finite")
+    if P.shape[0] > 10_000_000 or Q.shape[0] > 10_000_000:
+        raise InvalidArgumentError("points", "at most 10,000,000 points and queries", value=(P.shape[0], Q.shape[0]))
+    cdef int kk = _integer(k, "k", 0, 1024)
+    cdef double r = _real(radius, "radius", 0.0, None, False)
+    if Q.shape[0] * kk > 100_000_000:
+        raise InvalidArgumentError("k", "queries x k must stay within 100,000,000", value=(Q.shape[0], kk))
+    if keep is None:
+        keep = np.ones(P.shape[0], dtype=np.bool_)
+    if not (isinstance(keep, np.ndarray) and keep.dtype == np.bool_ and np.shape(keep) == (P.shape[0],)):
+        raise InvalidArgumentError("keep", f"must be a bool array of shape ({P.shape[0]},)", value=np.shape(keep))
+    cdef cnp.ndarray K = np.ascontiguousarray(keep).view(np.uint8)
+    cdef int n = <int>P.shape[0], m = <int>Q.shape[0], d = <int>P.shape[1]
+    cdef cnp.ndarray nearest = np.empty(m, dtype=np.intc)
+    cdef cnp.ndarray knn = np.empty((m, kk), dtype=np.intc)
+    with nogil:
+        nearest_points_core(<double*>P.data, n, d, <unsigned char*>K.data, <double*>Q.data, m, kk, r,
+                            <int*>nearest.data, <int*>knn.data)
+    return nearest.astype(np.int64), knn.astype(np.int64)
+
+
 # ------------------------------------------------------------------ grasp point tests
 # (speed, issue 15: the antipodal predictor's box and pad tests, regrasp.perception.antipodal)
 

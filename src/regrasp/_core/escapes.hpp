@@ -43,8 +43,7 @@ class Escapes : public Trees {
       const int v = add_vertex(cur.data(), VALID, false);
       add_valid_edge(last, v, buf);
       buf.clear();
-      tree.nodes.push_back(v);
-      tree.set_parent(v, last);
+      tree.add(v, last, vertex(v), nq);
       last = v;
       since = cur;
     };

@@ -118,8 +118,8 @@ class LazyPRM : public Escapes {
     bool linked_sg = q.s == q.g;
     for (const Edge& e : adj[q.s]) linked_sg |= e.to == q.g;
     if (!linked_sg) add_lazy_edge(q.s, q.g);
-    q.ts.nodes.push_back(q.s);
-    q.tg.nodes.push_back(q.g);
+    q.ts.add(q.s, -1, vertex(q.s), nq);
+    q.tg.add(q.g, -1, vertex(q.g), nq);
   }
 
   // A route made only of edges proven by earlier queries (a repeated query, or ends an

@@ -11,6 +11,7 @@
 #include <queue>
 #include <vector>
 
+#include "nn.hpp"
 #include "steering.hpp"
 
 namespace regrasp {
@@ -40,6 +41,7 @@ class Roadmap : public Steering {
   std::vector<char> query_vertex;  // start/goal of the current query, unmarked by clear_query
   int query_no_ = 0;               // queries planned so far on this roadmap
   std::vector<int> invalidated_;   // edges found invalid during the current query, in order
+  NearIndex near_;                 // every vertex, for connect and query_end
 
   int num_vertices() const { return (int)vstate.size(); }
   const double* vertex(int i) const { return verts.data() + (size_t)i * nq; }
@@ -50,6 +52,7 @@ class Roadmap : public Steering {
     adj.clear();
     edges.clear();
     query_vertex.clear();
+    near_.clear();
   }
 
   // The last query's start and goal become ordinary roadmap vertices (they are valid
@@ -62,21 +65,16 @@ class Roadmap : public Steering {
     vstate.push_back(state);
     adj.emplace_back();
     query_vertex.push_back(is_query ? 1 : 0);
+    near_.insert(num_vertices() - 1, q, nq);
     return num_vertices() - 1;
   }
 
+  // Links v to its k nearest valid vertices within max_edge (ties by vertex order).
   void connect(int v) {
-    // k nearest among existing vertices (brute force: the roadmaps stay in the thousands)
-    const int n = num_vertices();
-    std::vector<std::pair<double, int>> cand;
-    cand.reserve(n);
-    for (int i = 0; i < n; ++i) {
-      if (i == v || vstate[i] == INVALID) continue;
-      const double d = dist(vertex(v), vertex(i));
-      if (d <= settings.max_edge) cand.emplace_back(d, i);
-    }
-    const int k = std::min<int>(settings.k_neighbors, (int)cand.size());
-    std::partial_sort(cand.begin(), cand.begin() + k, cand.end());
+    std::vector<std::pair<double, int>>& cand = cand_;
+    near_.nearest_k(vertex(v), settings.k_neighbors, settings.max_edge,
+                    [&](int i) { return i != v && vstate[i] != INVALID; }, cand);
+    const int k = (int)cand.size();
     for (int j = 0; j < k; ++j) {
       const int u = cand[j].second;
       bool linked = false;
@@ -91,6 +89,8 @@ class Roadmap : public Steering {
       adj[u].push_back(Edge{v, cand[j].first, id});
     }
   }
+
+  std::vector<std::pair<double, int>> cand_;  // connect's scratch
 
   // Stores an edge and lists it in both ends' adjacency, weighted by their distance.
   int push_edge(EdgeData&& e, int a, int b) {
@@ -141,9 +141,9 @@ class Roadmap : public Steering {
   // when an earlier query or path left one there (a repeated query then finds its proven
   // route without a new, unchecked edge to it), else a new vertex linked to its neighbours.
   int query_end(const double* q) {
-    const int n = num_vertices();
-    for (int i = 0; i < n; ++i) {
-      if (vstate[i] == INVALID || dist(vertex(i), q) > 1e-12) continue;
+    double d2 = 0.0;
+    const int i = near_.nearest(q, [&](int j) { return vstate[j] != INVALID; }, &d2);
+    if (i >= 0 && d2 <= 1e-24) {
       vstate[i] = VALID;
       query_vertex[i] = 1;
       connect(i);  // vertices added since it was linked

@@ -23,11 +23,21 @@ class Trees : public Roadmap {
     std::vector<int> parent_of;  // by vertex id; -1: the root, or not in the tree
     int tried = 0, grown = 0;    // extensions toward samples attempted / that added a vertex
     size_t pruned_upto = 0;      // invalidated edges (Roadmap::invalidated_) already pruned for
+    NearIndex index;             // its vertices (and pruned ones, filtered out) for nearest_in
+    std::vector<char> dead;      // prune's scratch, by vertex id
     int parent(int v) const { return v < (int)parent_of.size() ? parent_of[v] : -1; }
     void set_parent(int v, int p) {
       if (v >= (int)parent_of.size()) parent_of.resize(v + 1, -1);
       parent_of[v] = p;
     }
+    // v (at x) joins the tree below p (-1: v is the root).
+    void add(int v, int p, const double* x, int nq) {
+      nodes.push_back(v);
+      if (p >= 0) set_parent(v, p);
+      index.insert(v, x, nq);
+    }
+    // v is in the tree: its root, or a vertex with a parent (pruning unsets it).
+    bool holds(int v) const { return v == nodes[0] || parent(v) >= 0; }
   };
 
   // Drop from a tree every vertex whose way to the root crosses an edge found invalid
@@ -43,7 +53,8 @@ class Trees : public Roadmap {
     if (!cut) return;
     std::vector<int> keep;
     keep.reserve(t.nodes.size());
-    std::vector<char> dead(num_vertices(), 0);
+    std::vector<char>& dead = t.dead;
+    dead.assign(num_vertices(), 0);
     for (size_t k = 0; k < t.nodes.size(); ++k) {
       const int v = t.nodes[k];
       const int p = t.parent(v);
@@ -56,22 +67,18 @@ class Trees : public Roadmap {
       }
     }
     t.nodes.swap(keep);
+    // the index filters the pruned vertices out; once they are most of it, it starts over
+    if (t.index.size() > 2 * t.nodes.size() + NearIndex::kBucket) {
+      t.index.clear();
+      for (int v : t.nodes) t.index.insert(v, vertex(v), nq);
+    }
   }
 
-  // (squared distances: the same vertex as with dist, without a square root per vertex)
+  // The tree's vertex nearest to q (the first inserted on a tie, as a scan in `nodes`
+  // order finds it).
   int nearest_in(const Tree& t, const double* q) const {
-    int best = -1;
-    double bd = std::numeric_limits<double>::infinity();
-    for (int v : t.nodes) {
-      const double* x = vertex(v);
-      double d2 = 0.0;
-      for (int i = 0; i < nq; ++i) {
-        const double d = x[i] - q[i];
-        d2 += d * d;
-      }
-      if (d2 < bd) { bd = d2; best = v; }
-    }
-    return best;
+    if (t.nodes.empty()) return -1;
+    return t.index.nearest(q, [&](int v) { return t.holds(v); });
   }
 
   // One step from the tree's nearest vertex toward `target`; returns the new vertex, or
@@ -96,8 +103,7 @@ class Trees : public Roadmap {
       if (!world->valid(q.data())) { reached = false; return -1; }
       const int v = add_vertex(q.data(), VALID, false);
       add_lazy_edge(near, v);
-      t.nodes.push_back(v);
-      t.set_parent(v, near);
+      t.add(v, near, vertex(v), nq);
       return v;
     }
     std::vector<double> buf;
@@ -122,8 +128,7 @@ class Trees : public Roadmap {
     const int v = add_vertex(q.data(), VALID, false);
     buf.resize(buf.size() - nq);  // interior only
     add_valid_edge(near, v, buf);
-    t.nodes.push_back(v);
-    t.set_parent(v, near);
+    t.add(v, near, vertex(v), nq);
     return v;
   }
 
