@@ -50,7 +50,10 @@ class NearIndex {
   template <class Keep>
   int nearest(const double* q, Keep keep, double* d2_out = nullptr) const {
     Best best;
-    if (!nodes_.empty()) nearest_at(0, q, keep, best);
+    if (!nodes_.empty()) {
+      off_.assign(dim_, 0.0);
+      nearest_at(0, q, keep, best, 0.0, off_.data());
+    }
     if (d2_out) *d2_out = best.d2;
     return best.slot < 0 ? -1 : ids_[best.slot];
   }
@@ -62,7 +65,8 @@ class NearIndex {
     out.clear();
     if (k <= 0 || nodes_.empty()) return;
     heap_.clear();
-    knn_at(0, q, k, radius, keep, heap_);
+    off_.assign(dim_, 0.0);
+    knn_at(0, q, k, radius, keep, heap_, 0.0, off_.data());
     std::sort(heap_.begin(), heap_.end());
     for (const auto& h : heap_) out.emplace_back(h.first.first, ids_[h.second]);
   }
@@ -124,8 +128,14 @@ class NearIndex {
     nodes_[n].right = l + 1;
   }
 
+  // The searches descend near side first and visit a far side only when the distance from
+  // q to its cell (summed over the split dimensions crossed on the way: `off` holds q's
+  // offset per dimension, `rd` their squares' sum) can still beat the best found. The
+  // bound is a lower bound up to rounding: a relative margin keeps ties visited.
+  static constexpr double kMargin = 1.0 + 1e-9;
+
   template <class Keep>
-  void nearest_at(int n, const double* q, Keep& keep, Best& best) const {
+  void nearest_at(int n, const double* q, Keep& keep, Best& best, double rd, double* off) const {
     const Node& nd = nodes_[n];
     if (nd.dim < 0) {
       for (int s : nd.slots) {
@@ -136,14 +146,21 @@ class NearIndex {
     }
     const double diff = q[nd.dim] - nd.split;
     const int near = diff < 0.0 ? nd.left : nd.right, far = diff < 0.0 ? nd.right : nd.left;
-    nearest_at(near, q, keep, best);
-    if (diff * diff <= best.d2) nearest_at(far, q, keep, best);
+    nearest_at(near, q, keep, best, rd, off);
+    const double old = off[nd.dim];
+    const double far_rd = rd - old * old + diff * diff;
+    if (far_rd <= best.d2 * kMargin) {
+      off[nd.dim] = diff;
+      nearest_at(far, q, keep, best, far_rd, off);
+      off[nd.dim] = old;
+    }
   }
 
   using Entry = std::pair<std::pair<double, int>, int>;  // ((distance, slot), slot)
 
   template <class Keep>
-  void knn_at(int n, const double* q, int k, double radius, Keep& keep, std::vector<Entry>& heap) const {
+  void knn_at(int n, const double* q, int k, double radius, Keep& keep, std::vector<Entry>& heap, double rd,
+              double* off) const {
     const Node& nd = nodes_[n];
     if (nd.dim < 0) {
       for (int s : nd.slots) {
@@ -163,11 +180,15 @@ class NearIndex {
     }
     const double diff = q[nd.dim] - nd.split;
     const int near = diff < 0.0 ? nd.left : nd.right, far = diff < 0.0 ? nd.right : nd.left;
-    knn_at(near, q, k, radius, keep, heap);
+    knn_at(near, q, k, radius, keep, heap, rd, off);
     const double bound = (int)heap.size() == k ? std::min(radius, heap.front().first.first) : radius;
-    // a margin over the plane's distance: the leaf distances are square roots of sums, and
-    // a far point at exactly the bound must still be seen for its tie to break by order
-    if (std::abs(diff) <= bound * (1.0 + 1e-12) + 1e-300) knn_at(far, q, k, radius, keep, heap);
+    const double old = off[nd.dim];
+    const double far_rd = rd - old * old + diff * diff;
+    if (far_rd <= bound * bound * kMargin) {
+      off[nd.dim] = diff;
+      knn_at(far, q, k, radius, keep, heap, far_rd, off);
+      off[nd.dim] = old;
+    }
   }
 
   int dim_ = 0;
@@ -175,6 +196,7 @@ class NearIndex {
   std::vector<int> ids_;     // the caller's id of each slot
   std::vector<Node> nodes_;  // nodes_[0] is the root
   mutable std::vector<Entry> heap_;
+  mutable std::vector<double> off_;
 };
 
 }  // namespace regrasp
