@@ -36,16 +36,31 @@ class Escapes : public Trees {
     const int steps = (int)std::min(std::ceil(settings.escape_distance_m / settings.escape_step_m), kMaxSegmentSteps);
     Eigen::Matrix<double, 5, Eigen::Dynamic> J(5, nq), Jl(5, nq);  // sized once, not per step
     Eigen::VectorXd dq(nq);
-    auto keep = [&]() {
-      if (buf.empty()) return;
-      // the edge's waypoints are the very steps that were checked (the last one is cur)
-      buf.resize(buf.size() - nq);
-      const int v = add_vertex(cur.data(), VALID, false);
-      add_valid_edge(last, v, buf);
-      buf.clear();
+    // Lazy (free space, lazy trees): only the states kept as tree vertices are checked, and
+    // the pieces between them become lazy edges, checked when a route takes them. In a
+    // pocket every step's check is a dear one (hulls overlap: mesh against mesh), and most
+    // escapes are never part of the path.
+    const bool lazy = settings.lazy_trees && constraint.dim() == 0;
+    // cur becomes a tree vertex below `last`; false (lazy only): cur is not free
+    auto keep = [&]() -> bool {
+      if (buf.empty()) return true;
+      int v;
+      if (lazy) {
+        buf.clear();
+        if (!world->valid(cur.data())) return false;
+        v = add_vertex(cur.data(), VALID, false);
+        add_lazy_edge(last, v);
+      } else {
+        // the edge's waypoints are the very steps that were checked (the last one is cur)
+        buf.resize(buf.size() - nq);
+        v = add_vertex(cur.data(), VALID, false);
+        add_valid_edge(last, v, buf);
+        buf.clear();
+      }
       tree.add(v, last, vertex(v), nq);
       last = v;
       since = cur;
+      return true;
     };
     for (int k = 0; k < steps; ++k) {
       if (Clock::now() > deadline) break;
@@ -96,7 +111,7 @@ class Escapes : public Trees {
       // a checked step's certificate, bounded along the steps still to go (about the same
       // direction), spares the next steps while they stay inside it: the straight piece
       // between two states inside one certificate is free
-      if (!(cur_inside && clearance.certified(next.data()))) {
+      if (!lazy && !(cur_inside && clearance.certified(next.data()))) {
         if (!world->valid(next.data())) break;
         ahead.resize(nq);
         for (int i = 0; i < nq; ++i) ahead[i] = next[i] + (steps - 1 - k) * (next[i] - cur[i]);
@@ -110,7 +125,7 @@ class Escapes : public Trees {
       // keep a tree vertex every max_step of joint motion
       double moved = 0.0;
       for (int i = 0; i < nq; ++i) moved = std::max(moved, std::abs(cur[i] - since[i]));
-      if (moved >= settings.max_step) keep();
+      if (moved >= settings.max_step && !keep()) break;
     }
     keep();  // and where the escape ended
   }
