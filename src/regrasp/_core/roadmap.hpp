@@ -167,7 +167,9 @@ class Roadmap : public Steering {
     // weighted A*: unchecked edges cost `unknown_edge_factor` per unit length, so the
     // Euclidean heuristic scaled by it keeps the search focused (at most that factor
     // from the cheapest route, which shortcutting then straightens)
-    const double w = settings.unknown_edge_factor;
+    // (a proven route only: every edge costs its length, and the plain heuristic finds the
+    // shortest one, which the inflated one, greedy, need not)
+    const double w = known_only ? 1.0 : settings.unknown_edge_factor;
     open.emplace(w * dist(vertex(s), vertex(g)), s);
     long long pops = 0;
     while (!open.empty()) {

@@ -99,10 +99,20 @@ class Trees : public Roadmap {
     }
     if (dist(vertex(near), q.data()) < 1e-9) return -1;
     if (settings.lazy_trees) {
-      // lazy: only the new state is checked; the edge waits until a route needs it
+      // lazy: only the new state is checked, and in free space the new edge's midpoint (the
+      // probe a route's validation would start with, Roadmap::probe_midpoints): a tree
+      // then does not hop through a shelf board, whose far side the other tree "met" only
+      // for the route to fail; the rest of the edge waits until a route needs it
       if (!world->valid(q.data())) { reached = false; return -1; }
+      const bool probe = settings.probe_midpoints && constraint.dim() == 0;
+      if (probe) {
+        mid_.resize(nq);
+        for (int i = 0; i < nq; ++i) mid_[i] = 0.5 * (vertex(near)[i] + q[i]);
+        if (!world->valid(mid_.data())) { reached = false; return -1; }
+      }
       const int v = add_vertex(q.data(), VALID, false);
-      add_lazy_edge(near, v);
+      const int id = add_lazy_edge(near, v);
+      if (probe) edges[id].probed = 1;
       t.add(v, near, vertex(v), nq);
       return v;
     }
@@ -131,6 +141,8 @@ class Trees : public Roadmap {
     t.add(v, near, vertex(v), nq);
     return v;
   }
+
+  std::vector<double> mid_;  // extend's midpoint probe
 
   // Grow both trees for `rounds` extensions; on meeting, fill `route` (s ... g).
   bool grow_trees(Tree& ta, Tree& tb, int s, int g, int rounds, const TimePoint& deadline,
