@@ -78,8 +78,9 @@ class PlannerSettings:
         a uniform sample), so that a tree shut in a pocket keeps growing from inside it.
     probe_midpoints: before a route's edges are checked in full, the midpoint of each of its
         unchecked straight edges is checked (each edge once), so that the edge that blocks
-        the route costs one check, not the full checks of the free edges before it. The
-        paths change (another edge may be found blocked first), their rules do not.
+        the route costs one check, not the full checks of the free edges before it; with
+        `lazy_trees`, a new free-space tree edge has its midpoint checked as it is grown.
+        The paths change (another edge may be found blocked first), their rules do not.
 
     Every field's allowed range is `regrasp._lazyprm.SETTINGS` (what the compiled core
     accepts); `max_step` lies in [1e-4, 0.05], `resolution_m` in [1e-5, 10] m,
