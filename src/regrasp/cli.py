@@ -231,14 +231,14 @@ def _execute(args: argparse.Namespace) -> int:
     return 0 if report.status == RunStatus.PLACED else 1
 
 
-def _planning_flags(p: argparse.ArgumentParser) -> None:
+def _planning_flags(p: argparse.ArgumentParser, *, time_limit_help: str = "seconds for the whole plan") -> None:
     p.add_argument("--planner", choices=("regrasp", "direct", "mtg"), default="regrasp",
                    help="regrasp (the MDP), direct (no rearrangement baseline) or mtg (mode transition graph)")
     p.add_argument("--com", choices=("geometric", "learned", "oracle"), default="geometric",
                    help="centre-of-mass predictor: geometric (table-completed cloud), learned (its centroid "
                         "corrected by the shipped network) or oracle (truth + 5 mm noise)")
     p.add_argument("--seed", type=_seed, default=0, help="random seed in [0, 2**64) (the same seed gives the same plan)")
-    p.add_argument("--time-limit", type=_seconds, default=60.0, help="seconds for the whole plan")
+    p.add_argument("--time-limit", type=_seconds, default=60.0, help=time_limit_help)
 
 
 MAX_SEED = 2**64 - 1
@@ -304,7 +304,8 @@ def build_parser() -> argparse.ArgumentParser:
                                        "each slide; write a regrasp.run/1 report")
     p.add_argument("scene", help="a scene file with parts, or a built-in scene name (demo)")
     p.add_argument("-o", "--output", required=True, help="run report to write (regrasp.run/1)")
-    _planning_flags(p)
+    _planning_flags(p, time_limit_help="seconds of planning for the whole run, re-plans and looks included; the "
+                                       "robot's motions and camera do not count (default 120)")
     p.set_defaults(time_limit=120.0)
     p.add_argument("--slip-m", type=float, default=0.0, help="std. dev. of the slip (m) at the end of each slide")
     p.add_argument("--slip-rad", type=float, default=0.0, help="std. dev. of the turn (rad) at the end of each slide")
