@@ -37,7 +37,7 @@ from .kinematics import grasp_pose
 from .perception.object_model import build_object_model
 from .perception import ComPredictor, GraspPredictor, PointCloud, table_plane_from_spec
 from .planner import RegraspPlanner, RegraspSettings
-from .perception.registration import register_all_round, register_planar, register_shift
+from .perception.registration import register_all_round, register_planar, register_shift, turned_about
 from .scene import Scene
 from .specs import ObjectObservation, SceneSpec
 from .trajectory import Plan, PlanStatus, Segment
@@ -333,12 +333,7 @@ def _register_on_table(model, view: ObjectObservation, expected: Transform):
     sparse = view.points[::max(1, len(view.points) // WIDE_SEARCH_POINTS)]  # the search on a sparse view...
     coarse = []
     for yaw in WIDE_SEARCH_YAWS_RAD:
-        c, s = math.cos(yaw), math.sin(yaw)
-        turn = np.array([[c, -s], [s, c]])
-        start = expected.copy()
-        start[:2, :3] = turn @ expected[:2, :3]
-        start[:2, 3] = centre + turn @ (expected[:2, 3] - centre)
-        coarse.append(register_planar(model, sparse, start))
+        coarse.append(register_planar(model, sparse, turned_about(expected, centre, yaw)))
     other = register_planar(model, view.points, max(coarse, key=lambda f: f.inlier_fraction).pose)  # ...refined
     if other.inlier_fraction <= fit.inlier_fraction + WIDE_TIE_FRACTION:
         return fit

@@ -21,7 +21,7 @@ from ..errors import InvalidArgumentError
 from ..geometry import Transform
 from .object_model import ObjectModel
 
-__all__ = ["PlanarFit", "register_all_round", "register_planar", "register_shift"]
+__all__ = ["PlanarFit", "register_all_round", "register_planar", "register_shift", "turned_about"]
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -64,7 +64,7 @@ def register_planar(model: ObjectModel, points_world: np.ndarray, initial: Trans
     initial = np.asarray(initial, dtype=float)
     reference = _reference_of(model)
     starts = _starts(model, reference, pts, initial)
-    fits = [_icp(reference, pts, start, prior=start, iterations=iterations, trim=trim, tolerance_m=tolerance_m)
+    fits = [_icp(reference, pts, start, iterations=iterations, trim=trim, tolerance_m=tolerance_m)
             for start in starts]
     # Rank by how much of the view lies on the model (untrimmed): a bar fitted a few
     # centimetres along its own length fits as tightly where it overlaps, but its end
@@ -80,8 +80,9 @@ def register_all_round(model: ObjectModel, points_world: np.ndarray, initial: Tr
     """`register_planar` near `initial`, and a search all the way round: `initial` turned
     about the view's centre every 10° (`ALL_ROUND_YAWS_RAD`), each turn shifted onto the
     view (`register_shift`'s ICP in x, y) and scored by the share of the view on the
-    model; the best `REFINE_STARTS` turns searched again every degree within 5°. The near
-    fit stands unless the search's best explains `tie_fraction` more of the view.
+    model; the best `REFINE_STARTS` turns searched again on the whole view, every 2°
+    within 6° (`FINE_STEPS_DEG`). The near fit stands unless the search's best explains
+    `tie_fraction` more of the view.
 
     Why: ICP moves a nearly round object's yaw hardly at all, and not always toward the
     truth. A dispenser the closing pads turned 31° in the hand fitted 13° off the grasp
@@ -99,7 +100,7 @@ def register_all_round(model: ObjectModel, points_world: np.ndarray, initial: Tr
     sparse = pts[::max(1, math.ceil(len(pts) / COARSE_POINTS))]
 
     def shifted(points: np.ndarray, yaw: float) -> PlanarFit:
-        return _shift_icp(reference, points, _turned_about(initial, centre, yaw), iterations=40, trim=0.8,
+        return _shift_icp(reference, points, turned_about(initial, centre, yaw), iterations=40, trim=0.8,
                           tolerance_m=1e-5)
 
     yaws = (0.0, *ALL_ROUND_YAWS_RAD)
@@ -109,12 +110,11 @@ def register_all_round(model: ObjectModel, points_world: np.ndarray, initial: Tr
     best_yaw, other = max(fine, key=lambda item: item[1].inlier_fraction)
     fit = other if other.inlier_fraction > near.inlier_fraction + tie_fraction else near
     apart = [f.inlier_fraction for yaw, f in zip(yaws, coarse) if abs(_wrapped(yaw - best_yaw)) >= YAW_APART_RAD]
-    on_sparse = _shift_icp(reference, sparse, other.pose, iterations=1, trim=0.8, tolerance_m=1e-5)
-    margin = on_sparse.inlier_fraction - (max(apart) if apart else 0.0)
+    margin = _on_model(reference, sparse, other.pose) - (max(apart) if apart else 0.0)
     return replace(fit, yaw_margin=float(margin))
 
 
-def _turned_about(pose: Transform, centre_xy: np.ndarray, yaw: float) -> Transform:
+def turned_about(pose: Transform, centre_xy: np.ndarray, yaw: float) -> Transform:
     """`pose` turned by `yaw` about the vertical line through `centre_xy` (world)."""
     c, s = math.cos(yaw), math.sin(yaw)
     turn = np.array([[c, -s], [s, c]])
@@ -122,6 +122,11 @@ def _turned_about(pose: Transform, centre_xy: np.ndarray, yaw: float) -> Transfo
     out[:2, :3] = turn @ pose[:2, :3]
     out[:2, 3] = centre_xy + turn @ (pose[:2, 3] - centre_xy)
     return out
+
+
+def _on_model(reference: "_Reference", pts: np.ndarray, pose: Transform) -> float:
+    """The share of the view within `COVER_M` of the model's surface with the object at `pose`."""
+    return float(np.mean(reference.tree.query((pts - pose[:3, 3]) @ pose[:3, :3])[0] <= COVER_M))
 
 
 def _wrapped(angle: float) -> float:
@@ -190,7 +195,7 @@ def _shift_icp(reference: "_Reference", pts: np.ndarray, initial: Transform, *, 
         rms = new_rms
         if converged:
             break
-    on_model = float(np.mean(tree.query((pts - pose[:3, 3]) @ pose[:3, :3])[0] <= COVER_M))
+    on_model = _on_model(reference, pts, pose)
     return PlanarFit(pose=pose, rms_m=rms, inlier_fraction=on_model, iterations=done)
 
 
@@ -275,11 +280,10 @@ def _planar_offset(a: Transform, b: Transform) -> np.ndarray:
     return np.array([b[0, 3] - a[0, 3], b[1, 3] - a[1, 3], math.atan2(r[1, 0], r[0, 0])])
 
 
-def _icp(reference: _Reference, pts: np.ndarray, initial: Transform, *, prior: Transform, iterations: int,
-         trim: float, tolerance_m: float) -> PlanarFit:
+def _icp(reference: _Reference, pts: np.ndarray, initial: Transform, *, iterations: int, trim: float,
+         tolerance_m: float) -> PlanarFit:
     """Trimmed planar ICP from `initial` (point-to-plane rows plus lighter point-to-point
-    rows) against the `reference`, with a weak pull toward `prior` (the start it was
-    refined from, when `initial` is a coarse fit)."""
+    rows) against the `reference`, with a weak pull toward `initial`."""
     surface, normals, tree = reference.points, reference.normals, reference.tree
     pose = np.asarray(initial, dtype=float).copy()
     rms = math.inf
@@ -302,7 +306,7 @@ def _icp(reference: _Reference, pts: np.ndarray, initial: Transform, *, prior: T
         a_y = w * np.column_stack([np.zeros(len(p)), np.ones(len(p)), p[:, 0]])
         # a weak prior toward the start holds what the view cannot tell (a can's yaw, a
         # bar's shift along its length) and is negligible where the view does tell
-        dev = _planar_offset(prior, pose)
+        dev = _planar_offset(initial, pose)
         pull = PRIOR_WEIGHT * math.sqrt(len(p)) * np.diag([1.0, 1.0, PRIOR_LEVER_M])
         a = np.vstack([a_plane, a_x, a_y, pull])
         b = np.concatenate([b_plane, -w * (p - q)[:, 0], -w * (p - q)[:, 1], -pull @ dev])
@@ -320,5 +324,5 @@ def _icp(reference: _Reference, pts: np.ndarray, initial: Transform, *, prior: T
         rms = new_rms
         if converged:
             break
-    on_model = float(np.mean(tree.query((pts - pose[:3, 3]) @ pose[:3, :3])[0] <= COVER_M))
+    on_model = _on_model(reference, pts, pose)
     return PlanarFit(pose=pose, rms_m=rms, inlier_fraction=on_model, iterations=done)
