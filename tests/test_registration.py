@@ -8,24 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from regrasp.analysis import AnalysisSettings
 from regrasp.execution import RigidSimulation, _model, _offset
 from regrasp.io import load_scene
 from regrasp.perception import table_plane_from_spec
 from regrasp.perception.registration import _reference_of, register_all_round, register_planar, register_shift
-from regrasp.planner import RegraspSettings
 
 from conftest import shared_path
-
-ORACLE = RegraspSettings(analysis=AnalysisSettings(com="oracle"))
-
-
-def _turned(pose: np.ndarray, yaw_rad: float, shift_xy: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-    out = pose.copy()
-    out[:3, :3] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ pose[:3, :3]
-    out[:2, 3] += shift_xy
-    return out
+from test_execution import ORACLE, _turned
 
 
 def _looks(scene: str):
@@ -93,7 +82,7 @@ def test_a_landing_look_after_a_turn_the_hand_saw_is_registered_near_the_predict
     robot._pose = truth
     view = robot.observe(q)
     for error_deg in (-5.0, 5.0):
-        landing = _turned(truth, math.radians(error_deg))
+        landing = _turned(truth, math.radians(error_deg), (0.0, 0.0))
         landing[:2, 3] = truth[:2, 3]
         shift, turn = _offset(_landing_near(model, view, landing), truth)
         assert shift < 0.005 and turn < math.radians(2.0), (error_deg, shift, math.degrees(turn))

@@ -539,16 +539,15 @@ class _RobotTime:
         self.spent_s = 0.0
 
     def observe(self, q: np.ndarray) -> ObjectObservation:
-        start = time.perf_counter()
-        try:
-            return self.robot.observe(q)
-        finally:
-            self.spent_s += time.perf_counter() - start
+        return self._timed(self.robot.observe, q)
 
     def execute(self, segment: Segment) -> None:
+        self._timed(self.robot.execute, segment)
+
+    def _timed(self, call, argument):
         start = time.perf_counter()
         try:
-            self.robot.execute(segment)
+            return call(argument)
         finally:
             self.spent_s += time.perf_counter() - start
 
