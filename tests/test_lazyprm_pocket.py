@@ -115,3 +115,18 @@ def test_the_compiled_planner_rejects_a_bad_local_fraction() -> None:
     values = SimpleNamespace(**asdict(PlannerSettings()) | {"local_fraction": -0.1})
     with pytest.raises(ValueError, match="local_fraction"):
         _lazyprm.LazyPRM(planner.fresh_checker().world, robot.lower, robot.upper, values)
+
+
+def test_a_cleared_roadmap_drops_the_links_a_solved_query_left_for_the_next() -> None:
+    # a solved query leaves its trees' vertices for the next query to link; once the
+    # roadmap is cleared, those vertex ids name nothing, and the next query must not use them
+    planner, query = _shelf("0010")
+    first = _plan(planner, query, seed=0)
+    assert first.solved and first.core_stats.tree_nodes > 2
+    (manifold,) = planner._manifolds.values()
+    manifold.prm.clear()
+    assert manifold.prm.roadmap_nodes == 0
+    again = _plan(planner, query, seed=1)
+    assert again.status is PathStatus.SOLVED, again.reason
+    assert _checked(planner, query, again) == []
+

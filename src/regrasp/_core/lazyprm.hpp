@@ -44,6 +44,7 @@ class LazyPRM : public Escapes {
     q.st.c_ends = world->checks - q.checks0;
     place_ends(q, start, goal);
     if (follow_proven_route(q)) return solved(q, false);
+    link_pending(q);
     while (Clock::now() < q.deadline) {
       q.lap_from = Clock::now();
       if (search_roadmap(q)) return solved(q, true);
@@ -102,12 +103,40 @@ class LazyPRM : public Escapes {
     return status;
   }
 
-  // The route found becomes the path; with `link`, the trees join the roadmap for the
-  // next query on this manifold.
+  // The route found becomes the path; with `link`, the trees' vertices not yet linked
+  // are left for the next query on this manifold to link into the roadmap.
   PathStatus solved(Query& q, bool link) {
     emit(q);
-    if (link) link_trees(q, true);
+    if (link) leave_links(q);
     return finish(q, PATH_SOLVED);
+  }
+
+  // The trees' unlinked vertices, kept for the next query (link_pending): linking them is
+  // for that query's roadmap search only, and a query that is the last on its manifold
+  // (every single-query plan) never needs it. They may take a tenth of this query's time,
+  // as when they were linked here.
+  void leave_links(Query& q) {
+    pending_budget_s_ = 0.1 * std::chrono::duration<double>(Clock::now() - q.t0).count();
+    q.linked.resize(num_vertices(), 0);
+    pending_links_.clear();
+    for (const Tree* t : {&q.ts, &q.tg})
+      for (int v : t->nodes)
+        if (!q.linked[v]) pending_links_.push_back(v);
+  }
+
+  // What the last solved query left unlinked, linked before this one searches the roadmap
+  // (within the time left for it and this query's deadline; the rest stay reachable along
+  // their tree edges).
+  void link_pending(Query& q) {
+    auto tp = Clock::now();
+    const TimePoint until = std::min(q.deadline, deadline_after(tp, pending_budget_s_));
+    int n = 0;
+    for (int v : pending_links_) {
+      if ((++n & 15) == 0 && Clock::now() > until) break;
+      if (v < num_vertices()) connect(v);
+    }
+    pending_links_.clear();
+    lap(tp, q.st.t_link);
   }
 
   // The ends as roadmap vertices, the direct connection as one more lazy edge (the search
@@ -188,7 +217,7 @@ class LazyPRM : public Escapes {
     grow((int)q.batch, q.deadline, q.st);
     q.st.c_grow += world->checks - before;
     lap(q.lap_from, q.st.t_grow);
-    link_trees(q, false);
+    link_trees(q);
     lap(q.lap_from, q.st.t_link);
     q.batch = std::min(q.batch * settings.batch_growth, 4096.0);
   }
@@ -230,15 +259,8 @@ class LazyPRM : public Escapes {
     }
   }
 
-  // Tree vertices into the roadmap (connect), for this query's next search or, once
-  // solved, for the next query.
-  void link_trees(Query& q, bool solved) {
-    // once solved, linking is for the next query: it may take a tenth of this one's time
-    auto until = q.deadline;
-    if (solved) {
-      const auto now = Clock::now();
-      until = std::min(q.deadline, now + (now - q.t0) / 10);
-    }
+  // Tree vertices into the roadmap (connect), for this query's next search.
+  void link_trees(Query& q) {
     // each link is a scan of the whole roadmap: between rounds, a big tree is linked
     // through an even sample of its new vertices (the others stay reachable along
     // their tree edges), about as many as the densification adds
@@ -247,12 +269,12 @@ class LazyPRM : public Escapes {
     for (const Tree* t : {&q.ts, &q.tg})
       for (int v : t->nodes)
         if (!q.linked[v]) fresh.push_back(v);
-    const size_t cap = solved ? fresh.size() : (size_t)std::max(4.0 * q.batch, 256.0);
+    const size_t cap = (size_t)std::max(4.0 * q.batch, 256.0);
     const double stride = fresh.size() > cap ? (double)fresh.size() / cap : 1.0;
     int n = 0;
     for (double x = 0.0; x < (double)fresh.size(); x += stride) {
       const int v = fresh[(size_t)x];
-      if ((++n & 15) == 0 && Clock::now() > until) return;
+      if ((++n & 15) == 0 && Clock::now() > q.deadline) return;
       q.linked[v] = 1;
       connect(v);
     }

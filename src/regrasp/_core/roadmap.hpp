@@ -42,6 +42,10 @@ class Roadmap : public Steering {
   int query_no_ = 0;               // queries planned so far on this roadmap
   std::vector<int> invalidated_;   // edges found invalid during the current query, in order
   NearIndex near_;                 // every vertex, for connect and query_end
+  // the vertices a solved query's trees left unlinked: the next query on this roadmap links
+  // them (connect) before it searches, so the query that grew them does not pay for it
+  std::vector<int> pending_links_;
+  double pending_budget_s_ = 0.0;  // the time they may take: a tenth of the query that grew them
 
   int num_vertices() const { return (int)vstate.size(); }
   const double* vertex(int i) const { return verts.data() + (size_t)i * nq; }
@@ -53,6 +57,7 @@ class Roadmap : public Steering {
     edges.clear();
     query_vertex.clear();
     near_.clear();
+    pending_links_.clear();
   }
 
   // The last query's start and goal become ordinary roadmap vertices (they are valid
