@@ -130,3 +130,34 @@ def test_a_cleared_roadmap_drops_the_links_a_solved_query_left_for_the_next() ->
     assert again.status is PathStatus.SOLVED, again.reason
     assert _checked(planner, query, again) == []
 
+
+def test_domain_factor_is_validated() -> None:
+    with pytest.raises(InvalidArgumentError, match="domain_factor"):
+        PlannerSettings(domain_factor=-1.0)
+    with pytest.raises(InvalidArgumentError, match="domain_factor"):
+        PlannerSettings(domain_factor=float("nan"))
+
+
+def test_the_dynamic_domain_drops_samples_without_checking_them() -> None:
+    # in the shelf, tree vertices facing a board get a dynamic domain: uniform samples far
+    # from them are dropped unchecked, so the trees draw more samples per tree-state check
+    # than without it; both paths pass the check
+    per_check = {}
+    for factor in (0.0, 4.0):
+        planner, query = _shelf("0007", PlannerSettings(domain_factor=factor))
+        result = _plan(planner, query, seed=0)
+        assert result.status is PathStatus.SOLVED, result.reason
+        assert _checked(planner, query, result) == []
+        core = result.core_stats
+        per_check[factor] = core.samples / core.checks_by_purpose["tree_states"]
+    assert per_check[4.0] > per_check[0.0]
+
+
+def test_same_seed_same_path_with_the_dynamic_domain_off() -> None:
+    paths = []
+    for _ in range(2):
+        planner, query = _shelf("0010", PlannerSettings(domain_factor=0.0))
+        result = _plan(planner, query, seed=5)
+        assert result.solved, result.reason
+        paths.append(result.path)
+    np.testing.assert_array_equal(paths[0], paths[1])

@@ -422,6 +422,7 @@ cdef extern from "_core/lazyprm.hpp" namespace "regrasp" nogil:
         double absorb_spacing
         double local_fraction
         cbool probe_midpoints
+        double domain_factor
 
     cdef cppclass PlanStats:
         long long collision_checks
@@ -590,6 +591,7 @@ SETTINGS = {
     "absorb_spacing": ("real", 1e-3, 1e3, False),
     "local_fraction": ("real", 0.0, 1.0, False),
     "probe_midpoints": ("bool", None, None, False),
+    "domain_factor": ("real", 0.0, 1e3, False),
 }
 """Every planner setting (a field of the core's `PlannerSettings`) and the range the core
 accepts; the defaults are `regrasp.motion.PlannerSettings`'s. Integer caps keep the core's

@@ -81,6 +81,13 @@ class PlannerSettings:
         the route costs one check, not the full checks of the free edges before it; with
         `lazy_trees`, a new free-space tree edge has its midpoint checked as it is grown.
         The paths change (another edge may be found blocked first), their rules do not.
+    domain_factor: a dynamic domain for the trees' extensions toward uniform samples: once
+        an extension from a tree vertex is blocked, the vertex is extended toward a uniform
+        sample (whose nearest tree vertex it is) only when the sample lies within
+        `domain_factor` tree ranges of it; a farther sample is dropped without a collision
+        check. A vertex on a tree's frontier facing an obstacle then stops spending a
+        blocked check on most samples; it still grows by local growth, and the other
+        tree's connections still reach it. 0 turns it off.
 
     Every field's allowed range is `regrasp._lazyprm.SETTINGS` (what the compiled core
     accepts); `max_step` lies in [1e-4, 0.05], `resolution_m` in [1e-5, 10] m,
@@ -113,6 +120,7 @@ class PlannerSettings:
     absorb_spacing: float = 0.3
     local_fraction: float = 0.3
     probe_midpoints: bool = True
+    domain_factor: float = 4.0
 
     def __post_init__(self) -> None:
         # one table of ranges, the core's (`_lazyprm.SETTINGS`): integers that fit its C

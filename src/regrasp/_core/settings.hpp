@@ -46,6 +46,7 @@ struct PlannerSettings {
   double absorb_spacing;          // a solved path enters the roadmap with a vertex this often (rad)
   double local_fraction;          // tree extensions from a random tree vertex toward a nearby sample
   bool probe_midpoints;           // a route's unchecked straight edges' midpoints first (Roadmap::probe_midpoints)
+  double domain_factor;           // a tree vertex blocked once extends toward uniform samples only this many tree ranges away (0: off)
 };
 
 struct PlanStats {

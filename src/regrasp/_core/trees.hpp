@@ -24,6 +24,7 @@ class Trees : public Roadmap {
     int tried = 0, grown = 0;    // extensions toward samples attempted / that added a vertex
     size_t pruned_upto = 0;      // invalidated edges (Roadmap::invalidated_) already pruned for
     NearIndex index;             // its vertices (and pruned ones, filtered out) for nearest_in
+    std::vector<double> domain_of;  // by vertex id: how far a uniform sample may lie (inf: never blocked)
     std::vector<char> dead;      // prune's scratch, by vertex id
     int parent(int v) const { return v < (int)parent_of.size() ? parent_of[v] : -1; }
     void set_parent(int v, int p) {
@@ -38,6 +39,14 @@ class Trees : public Roadmap {
     }
     // v is in the tree: its root, or a vertex with a parent (pruning unsets it).
     bool holds(int v) const { return v == nodes[0] || parent(v) >= 0; }
+    double domain(int v) const {
+      return v < (int)domain_of.size() ? domain_of[v] : std::numeric_limits<double>::infinity();
+    }
+    // An extension from v was blocked: v's dynamic domain shrinks to `radius` (if larger).
+    void blocked_from(int v, double radius) {
+      if (v >= (int)domain_of.size()) domain_of.resize(v + 1, std::numeric_limits<double>::infinity());
+      domain_of[v] = std::min(domain_of[v], radius);
+    }
   };
 
   // Drop from a tree every vertex whose way to the root crosses an edge found invalid
@@ -82,15 +91,37 @@ class Trees : public Roadmap {
   }
 
   // One step from the tree's nearest vertex toward `target`; returns the new vertex, or
-  // the vertex at `target` when reached (reached = true), or -1 when blocked.
+  // the vertex at `target` when reached (reached = true), or -1 when blocked. A uniform
+  // sample (`uniform`) beyond the nearest vertex's dynamic domain is dropped unchecked.
   int extend(Tree& t, const double* target, bool& reached, const TimePoint& deadline,
-             int from = -1) {
+             int from = -1, bool uniform = false) {
     reached = false;
+    rejected_ = false;
     const int near = from >= 0 ? from : nearest_in(t, target);
     if (near < 0) return -1;
     const double range = constraint.dim() == 0 ? settings.tree_range : settings.tree_range_constrained;
     const double d = dist(vertex(near), target);
-    std::vector<double> q(target, target + nq);
+    if (uniform && d > t.domain(near)) {
+      rejected_ = true;
+      return -1;
+    }
+    const int v = step_from(t, near, target, d, range, reached, deadline);
+    // a blocked step shrinks the dynamic domain of the vertex it left from (Yershova et
+    // al.'s dynamic-domain RRT): most uniform samples whose nearest vertex faces an
+    // obstacle lie beyond it and would only hit it again
+    if (v < 0 && blocked_ && settings.domain_factor > 0.0) t.blocked_from(near, settings.domain_factor * range);
+    return v;
+  }
+
+  bool blocked_ = false;   // the last step_from ended in a collision
+  bool rejected_ = false;  // the last extend dropped its uniform sample (dynamic domain)
+
+  // extend's step from `near` (at distance d from target) toward target.
+  int step_from(Tree& t, int near, const double* target, double d, double range, bool& reached,
+                const TimePoint& deadline) {
+    blocked_ = false;
+    std::vector<double>& q = ext_q_;
+    q.assign(target, target + nq);
     if (d > range) {
       for (int i = 0; i < nq; ++i) q[i] = vertex(near)[i] + (target[i] - vertex(near)[i]) * (range / d);
       if (!project(q.data())) return -1;
@@ -103,12 +134,12 @@ class Trees : public Roadmap {
       // probe a route's validation would start with, Roadmap::probe_midpoints): a tree
       // then does not hop through a shelf board, whose far side the other tree "met" only
       // for the route to fail; the rest of the edge waits until a route needs it
-      if (!world->valid(q.data())) { reached = false; return -1; }
+      if (!world->valid(q.data())) { reached = false; blocked_ = true; return -1; }
       const bool probe = settings.probe_midpoints && constraint.dim() == 0;
       if (probe) {
         mid_.resize(nq);
         for (int i = 0; i < nq; ++i) mid_[i] = 0.5 * (vertex(near)[i] + q[i]);
-        if (!world->valid(mid_.data())) { reached = false; return -1; }
+        if (!world->valid(mid_.data())) { reached = false; blocked_ = true; return -1; }
       }
       const int v = add_vertex(q.data(), VALID, false);
       const int id = add_lazy_edge(near, v);
@@ -121,7 +152,7 @@ class Trees : public Roadmap {
       if (settings.partial_extension) {
         // walk toward q and keep the free part: trees creep into narrow openings. The part
         // kept ends on a waypoint, every state before it checked as a path check checks it
-        if (!free_start(vertex(near), q.data(), buf)) return -1;
+        if (!free_start(vertex(near), q.data(), buf)) { blocked_ = true; return -1; }
         const double* last = &buf[buf.size() - nq];
         if (dist(last, q.data()) > 1e-12) {
           reached = false;
@@ -129,10 +160,11 @@ class Trees : public Roadmap {
           std::copy(last, last + nq, q.begin());
         }
       } else if (!world->valid(q.data()) || !free_segment(vertex(near), q.data(), buf)) {
+        blocked_ = true;
         return -1;
       }
     } else {
-      if (!world->valid(q.data())) return -1;
+      if (!world->valid(q.data())) { blocked_ = true; return -1; }
       if (!steer(vertex(near), q.data(), buf, deadline)) return -1;
     }
     const int v = add_vertex(q.data(), VALID, false);
@@ -142,7 +174,8 @@ class Trees : public Roadmap {
     return v;
   }
 
-  std::vector<double> mid_;  // extend's midpoint probe
+  std::vector<double> mid_;    // extend's midpoint probe
+  std::vector<double> ext_q_;  // extend's new state (a scratch kept: extend runs per sample)
 
   // Grow both trees for `rounds` extensions; on meeting, fill `route` (s ... g).
   bool grow_trees(Tree& ta, Tree& tb, int s, int g, int rounds, const TimePoint& deadline,
@@ -153,6 +186,7 @@ class Trees : public Roadmap {
     std::uniform_real_distribution<double> U(0.0, 1.0);
     std::normal_distribution<double> N(0.0, 1.0);
     const double range = constraint.dim() == 0 ? settings.tree_range : settings.tree_range_constrained;
+    int rejected = 0;
     for (int r = 0; r < rounds; ++r) {
       if ((r & 3) == 0 && Clock::now() > deadline) return false;
       ++st.samples;
@@ -175,7 +209,15 @@ class Trees : public Roadmap {
       }
       if (!ok) { ++st.projections_failed; std::swap(a, b); continue; }
       bool reached = false;
-      const int v = extend(*a, q.data(), reached, deadline, from);
+      const int v = extend(*a, q.data(), reached, deadline, from, from < 0);
+      if (rejected_) {
+        // the sample fell beyond its nearest vertex's dynamic domain: no extension was
+        // tried; the same tree draws again, without using up the round (up to `rounds`
+        // such draws a round, the deadline checked as for the rounds)
+        if (++rejected <= rounds) --r;
+        if ((rejected & 3) == 0 && Clock::now() > deadline) return false;
+        continue;
+      }
       ++a->tried;
       if (v >= 0) {
         ++a->grown;
