@@ -93,8 +93,9 @@ class Trees : public Roadmap {
   // One step from the tree's nearest vertex toward `target`; returns the new vertex, or
   // the vertex at `target` when reached (reached = true), or -1 when blocked. A uniform
   // sample (`uniform`) beyond the nearest vertex's dynamic domain is dropped unchecked.
+  // A `target_valid` target (a vertex of the other tree) is not checked again when reached.
   int extend(Tree& t, const double* target, bool& reached, const TimePoint& deadline,
-             int from = -1, bool uniform = false) {
+             int from = -1, bool uniform = false, bool target_valid = false) {
     reached = false;
     rejected_ = false;
     const int near = from >= 0 ? from : nearest_in(t, target);
@@ -105,7 +106,7 @@ class Trees : public Roadmap {
       rejected_ = true;
       return -1;
     }
-    const int v = step_from(t, near, target, d, range, reached, deadline);
+    const int v = step_from(t, near, target, d, range, reached, deadline, target_valid);
     // a blocked step shrinks the dynamic domain of the vertex it left from (Yershova et
     // al.'s dynamic-domain RRT): most uniform samples whose nearest vertex faces an
     // obstacle lie beyond it and would only hit it again
@@ -118,7 +119,7 @@ class Trees : public Roadmap {
 
   // extend's step from `near` (at distance d from target) toward target.
   int step_from(Tree& t, int near, const double* target, double d, double range, bool& reached,
-                const TimePoint& deadline) {
+                const TimePoint& deadline, bool target_valid) {
     blocked_ = false;
     std::vector<double>& q = ext_q_;
     q.assign(target, target + nq);
@@ -134,7 +135,8 @@ class Trees : public Roadmap {
       // probe a route's validation would start with, Roadmap::probe_midpoints): a tree
       // then does not hop through a shelf board, whose far side the other tree "met" only
       // for the route to fail; the rest of the edge waits until a route needs it
-      if (!world->valid(q.data())) { reached = false; blocked_ = true; return -1; }
+      // (a step that reaches a valid target sits on it exactly: its verdict is known)
+      if (!(reached && target_valid) && !world->valid(q.data())) { reached = false; blocked_ = true; return -1; }
       const bool probe = settings.probe_midpoints && constraint.dim() == 0;
       if (probe) {
         mid_.resize(nq);
@@ -228,7 +230,7 @@ class Trees : public Roadmap {
           bool hit = false;
           // after the first step the connection goes on from the vertex it just added
           // (RRT-Connect's straight "connect"), without a nearest search over the tree
-          const int w = extend(*b, vertex(v), hit, deadline, last);
+          const int w = extend(*b, vertex(v), hit, deadline, last, false, true);
           if (w < 0) break;
           last = w;
           if (hit) { met = true; break; }
