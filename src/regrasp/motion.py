@@ -85,9 +85,10 @@ class PlannerSettings:
         an extension from a tree vertex is blocked, the vertex is extended toward a uniform
         sample (whose nearest tree vertex it is) only when the sample lies within
         `domain_factor` tree ranges of it; a farther sample is dropped without a collision
-        check. A vertex on a tree's frontier facing an obstacle then stops spending a
-        blocked check on most samples; it still grows by local growth, and the other
-        tree's connections still reach it. 0 turns it off.
+        check; so is a tree's connection toward the other tree's new vertex when its
+        first step would leave from such a vertex farther than that from the target. A
+        vertex on a tree's frontier facing an obstacle then stops spending a blocked
+        check on most samples; it still grows by local growth. 0 turns it off.
 
     Every field's allowed range is `regrasp._lazyprm.SETTINGS` (what the compiled core
     accepts); `max_step` lies in [1e-4, 0.05], `resolution_m` in [1e-5, 10] m,

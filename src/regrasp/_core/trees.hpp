@@ -91,25 +91,26 @@ class Trees : public Roadmap {
   }
 
   // One step from the tree's nearest vertex toward `target`; returns the new vertex, or
-  // the vertex at `target` when reached (reached = true), or -1 when blocked. A uniform
-  // sample (`uniform`) beyond the nearest vertex's dynamic domain is dropped unchecked.
-  // A `target_valid` target (a vertex of the other tree) is not checked again when reached.
+  // the vertex at `target` when reached (reached = true), or -1 when blocked. With
+  // `in_domain` (a uniform sample, or a connection's first step), a target beyond the
+  // nearest vertex's dynamic domain is dropped unchecked (rejected_). A `target_valid`
+  // target (a vertex of the other tree) is not checked again when reached.
   int extend(Tree& t, const double* target, bool& reached, const TimePoint& deadline,
-             int from = -1, bool uniform = false, bool target_valid = false) {
+             int from = -1, bool in_domain = false, bool target_valid = false) {
     reached = false;
     rejected_ = false;
     const int near = from >= 0 ? from : nearest_in(t, target);
     if (near < 0) return -1;
     const double range = constraint.dim() == 0 ? settings.tree_range : settings.tree_range_constrained;
     const double d = dist(vertex(near), target);
-    if (uniform && d > t.domain(near)) {
+    if (in_domain && d > t.domain(near)) {
       rejected_ = true;
       return -1;
     }
     const int v = step_from(t, near, target, d, range, reached, deadline, target_valid);
     // a blocked step shrinks the dynamic domain of the vertex it left from (Yershova et
-    // al.'s dynamic-domain RRT): most uniform samples whose nearest vertex faces an
-    // obstacle lie beyond it and would only hit it again
+    // al.'s dynamic-domain RRT): most uniform samples (and the other tree's vertices)
+    // whose nearest vertex faces an obstacle lie beyond it and would only hit it again
     if (v < 0 && blocked_ && settings.domain_factor > 0.0) t.blocked_from(near, settings.domain_factor * range);
     return v;
   }
@@ -230,7 +231,7 @@ class Trees : public Roadmap {
           bool hit = false;
           // after the first step the connection goes on from the vertex it just added
           // (RRT-Connect's straight "connect"), without a nearest search over the tree
-          const int w = extend(*b, vertex(v), hit, deadline, last, false, true);
+          const int w = extend(*b, vertex(v), hit, deadline, last, last < 0, true);
           if (w < 0) break;
           last = w;
           if (hit) { met = true; break; }
