@@ -88,7 +88,8 @@ class PlannerSettings:
         check; so is a tree's connection toward the other tree's new vertex when its
         first step would leave from such a vertex farther than that from the target. A
         vertex on a tree's frontier facing an obstacle then stops spending a blocked
-        check on most samples; it still grows by local growth. 0 turns it off.
+        check on most samples; it still grows by local growth. Free space only (on a
+        manifold, a sample drawn again costs a projection). 0 turns it off.
 
     Every field's allowed range is `regrasp._lazyprm.SETTINGS` (what the compiled core
     accepts); `max_step` lies in [1e-4, 0.05], `resolution_m` in [1e-5, 10] m,

@@ -111,9 +111,13 @@ class Trees : public Roadmap {
     // a blocked step shrinks the dynamic domain of the vertex it left from (Yershova et
     // al.'s dynamic-domain RRT): most uniform samples (and the other tree's vertices)
     // whose nearest vertex faces an obstacle lie beyond it and would only hit it again
-    if (v < 0 && blocked_ && settings.domain_factor > 0.0) t.blocked_from(near, settings.domain_factor * range);
+    if (v < 0 && blocked_ && uses_domains()) t.blocked_from(near, settings.domain_factor * range);
     return v;
   }
+
+  // Dynamic domains in free space only: on a manifold a sample drawn again costs a Newton
+  // projection, more than the blocked check it would spare (peer slide queries were slower).
+  bool uses_domains() const { return settings.domain_factor > 0.0 && constraint.dim() == 0; }
 
   bool blocked_ = false;   // the last step_from ended in a collision
   bool rejected_ = false;  // the last extend dropped its uniform sample (dynamic domain)
