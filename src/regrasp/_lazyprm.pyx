@@ -51,6 +51,7 @@ cdef extern from "_core/world.hpp" namespace "regrasp" nogil:
         void add_self_pair(int a, int b) except +
         int group_size(int where)
         int cover_nodes(int where, int idx, double* out, int max_nodes) except +
+        cbool decided_on_hull(int where, int idx) except +
         void finalize()
         void compute_reach()
         void body_poses(const double* q, double* out)
@@ -223,6 +224,15 @@ cdef class CollisionWorld:
         cdef cnp.ndarray out = np.zeros((max(n, 1), 6), dtype=np.float64)
         self.w.cover_nodes(c_where, c_index, <double*>out.data, n)
         return out[:n]
+
+    def decided_on_hull(self, where, index):
+        """Whether a mesh geometry (`where` 0 robot, 1 environment, 2 object) is the closed,
+        outward-wound surface of its convex hull, so that its contacts are decided on the hull
+        (the solid it bounds) without its triangles' BVH; False for primitives and for any
+        other mesh."""
+        cdef int c_where = _integer(where, "where", ROBOT, OBJECT)
+        cdef int c_index = _index(index, "index", self.w.group_size(c_where))
+        return bool(self.w.decided_on_hull(c_where, c_index))
 
     def set_finger(self, geom, bint is_finger):
         """Mark a robot geometry as a finger: it may touch the object when that is allowed."""

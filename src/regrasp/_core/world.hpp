@@ -12,8 +12,10 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -128,6 +130,9 @@ struct Geom {
   double radius = 0.0;          // bounding-sphere radius about the geometry frame's origin
   std::shared_ptr<coal::CollisionGeometry> hull;  // convex hull of a mesh (contains it), or null
   std::shared_ptr<const SphereTree> cover;        // balls over the shape's hull (spheres.hpp), or null
+  // A mesh that is the whole surface of its hull (closed, convex, wound outward): the solid
+  // it bounds is its hull, so a contact with the hull is a contact with the mesh's solid.
+  bool hull_is_solid = false;
 };
 
 // Separating-axis test of two oriented boxes (centre, axes as columns, half extents).
@@ -189,6 +194,51 @@ inline std::shared_ptr<const SphereTree> make_cover(const Geom& g) {
   return CoverBuilder::build(pts);
 }
 
+// Whether a mesh's triangles cover its convex hull's whole boundary, so that the solid the
+// mesh bounds is that hull. Two tests, both exact up to `tol` (m):
+//  - every triangle lies on a supporting plane of its vertex set, its normal outward (no
+//    vertex beyond the triangle's own plane): the surface lies in the hull's boundary;
+//  - every directed edge is matched by its reverse (vertices welded by position): the
+//    surface is closed and consistently wound.
+// A closed, outward-wound surface inside a convex body's boundary covers all of it. Any
+// mesh that fails (a dent, a hole, an inward or inconsistent winding) keeps its BVH test.
+inline bool mesh_bounds_its_hull(const coal::BVHModelBase& mesh, double tol = 1e-6) {
+  if (!mesh.convex || mesh.num_tris == 0) return false;
+  const auto& v = *mesh.vertices;
+  const auto& tris = *mesh.tri_indices;
+  const auto& hull = *mesh.convex;
+  const std::vector<coal::Vec3s>& hp = *hull.points;
+  const unsigned nh = hull.num_points;
+  // weld: the first vertex at each position (to 1 nm) stands for the others
+  std::map<std::array<long long, 3>, int> first_at;
+  std::vector<int> weld(v.size());
+  for (size_t i = 0; i < v.size(); ++i) {
+    const std::array<long long, 3> key{std::llround(v[i](0) * 1e9), std::llround(v[i](1) * 1e9),
+                                       std::llround(v[i](2) * 1e9)};
+    weld[i] = first_at.emplace(key, (int)i).first->second;
+  }
+  std::map<std::pair<int, int>, int> edge_balance;  // (i, j) with i < j: +1 per i->j, -1 per j->i
+  for (unsigned t = 0; t < mesh.num_tris; ++t) {
+    const int a = weld[tris[t][0]], b = weld[tris[t][1]], c = weld[tris[t][2]];
+    const int ring[3] = {a, b, c};
+    for (int k = 0; k < 3; ++k) {
+      const int i = ring[k], j = ring[(k + 1) % 3];
+      if (i == j) continue;
+      edge_balance[{std::min(i, j), std::max(i, j)}] += i < j ? 1 : -1;
+    }
+    const Vec3 n = (v[b] - v[a]).cross(v[c] - v[a]);
+    const double len = n.norm();
+    if (len < 1e-18) continue;  // a sliver spans no plane: its edges still count
+    const Vec3 u = n / len;
+    const double level = u.dot((v[a] + v[b] + v[c]) / 3.0);
+    for (unsigned h = 0; h < nh; ++h)
+      if (u.dot(hp[h]) > level + tol) return false;
+  }
+  for (const auto& e : edge_balance)
+    if (e.second != 0) return false;
+  return true;
+}
+
 inline void finish_geom(Geom& g, bool with_cover) {
   g.shape->computeLocalAABB();
   const coal::AABB& box = g.shape->aabb_local;
@@ -198,7 +248,10 @@ inline void finish_geom(Geom& g, bool with_cover) {
   Vec3 far = g.c_local.cwiseAbs() + g.h_local;
   g.radius = far.norm();
   auto* bvh = dynamic_cast<coal::BVHModelBase*>(g.shape.get());
-  if (bvh != nullptr && bvh->convex) g.hull = bvh->convex;
+  if (bvh != nullptr && bvh->convex) {
+    g.hull = bvh->convex;
+    g.hull_is_solid = mesh_bounds_its_hull(*bvh);
+  }
   if (with_cover) g.cover = make_cover(g);
 }
 
@@ -350,6 +403,12 @@ class World {
       row[4] = s.left, row[5] = s.right;
     }
     return n;
+  }
+  // Whether geometry `idx` of group `where` is decided on its hull (a closed convex mesh).
+  bool decided_on_hull(int where, int idx) const {
+    const std::vector<Geom>& group = where == 0 ? robot : (where == 1 ? env : object);
+    if (idx < 0 || idx >= (int)group.size()) throw std::out_of_range("geometry index out of range");
+    return group[idx].hull_is_solid;
   }
   void add_self_pair(int a, int b) {
     if (a < 0 || b < 0 || a >= (int)robot.size() || b >= (int)robot.size()) throw std::out_of_range("self pair index");
@@ -513,6 +572,10 @@ class World {
     return &store;
   }
 
+  // Whether the convex shape tested for g is g's whole solid: a primitive, or a mesh that
+  // bounds its hull.
+  static bool solid_is_hull(const Geom& g) { return g.hull ? g.hull_is_solid : is_primitive(*g.shape); }
+
   bool exact(const Geom& a, const Tf& ta, const Geom& b, const Tf& tb, double margin = 0.0,
              PairMemo* start = nullptr) const {
     const Vec3 grown = a.h_local.array() + margin;
@@ -545,6 +608,8 @@ class World {
         start->hint = res.cached_support_func_guess;
       }
       if (!touch) return false;
+      // Hulls that are the shapes' solids (or a primitive, its own) have decided it.
+      if (solid_is_hull(a) && solid_is_hull(b)) return true;
       res.clear();
       req.gjk_initial_guess = coal::GJKInitialGuess::DefaultGuess;
     }
