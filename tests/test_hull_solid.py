@@ -1,16 +1,22 @@
 """Meshes decided on their convex hull: which meshes qualify (closed, convex, wound
 outward), and that the verdict is the solid's, so that a shape wholly inside a convex mesh
-is a contact while a shape in a non-convex mesh's notch stays free.
+is a contact while a shape in a non-convex mesh's notch stays free; and the balls inside
+such meshes, which prove contacts without GJK and never change a verdict.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial import ConvexHull
 
+from conftest import uniform_configs
 from regrasp import _lazyprm
 from regrasp.collision import CollisionChecker
+from regrasp.errors import IndexOutOfRangeError, InvalidArgumentError
+from regrasp.geometry import make_transform
 from regrasp.robots import RobotModel
+from regrasp.specs import Box, Cylinder, Obstacle, Sphere, TableSpec
 
 # A unit cube's corners and its 12 triangles, wound outward.
 CUBE_VERTICES = np.array([[x, y, z] for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)])
@@ -134,3 +140,60 @@ def test_a_box_in_a_non_convex_meshs_notch_is_free(fetch_world) -> None:
     vertices, triangles = _l_prism()
     w = _object_around_box(world, vertices * 0.2, triangles, np.array([0.3, 0.3, 0.1]))
     assert w.is_valid(q)
+
+
+# --------------------------------------------------------------------------- inner balls
+
+
+def test_inner_balls_lie_inside_the_solid(fetch: RobotModel, fetch_world) -> None:
+    """Every ball of every decided Fetch link is inside its mesh's hull (scipy's facets),
+    and a unit cube's largest ball is nearly its inscribed one."""
+    world, _ = fetch_world
+    decided = [i for i in range(len(fetch.collision_model.geometryObjects))
+               if world.decided_on_hull(_lazyprm.ROBOT, i)]
+    assert decided
+    for i in decided:
+        balls = world.inner_balls(_lazyprm.ROBOT, i)
+        assert 1 <= len(balls) <= 8, fetch.geometry_link(i)
+        geometry = fetch.collision_model.geometryObjects[i].geometry
+        hull = ConvexHull(np.asarray(geometry.vertices()))
+        # each facet row (n, d) with n.x + d <= 0 inside: the ball keeps its radius inside
+        depth = hull.equations[:, :3] @ balls[:, :3].T + hull.equations[:, 3:4]
+        assert np.all(depth.max(axis=0) <= -balls[:, 3] + 1e-9), fetch.geometry_link(i)
+    w = world.clone()
+    index = w.add_geometry(_lazyprm.OBJECT, 0, np.eye(4), _lazyprm.MESH, vertices=CUBE_VERTICES,
+                           triangles=CUBE_TRIANGLES)
+    balls = w.inner_balls(_lazyprm.OBJECT, index)
+    assert balls[0, 3] == pytest.approx(0.5, abs=1e-5)  # the middle grid point is the cube's centre
+    assert np.all(balls[:, :3] - balls[:, 3:] >= -1e-12) and np.all(balls[:, :3] + balls[:, 3:] <= 1 + 1e-12)
+
+
+def test_inner_balls_never_change_a_verdict(fetch: RobotModel) -> None:
+    """States near contact with boxes, a cylinder and a sphere: the same verdicts with the
+    inner balls' contact proof and with Coal alone, and both kinds occur."""
+    table = TableSpec(pose=make_transform((0.8, 0.0, 0.37)), size=(0.8, 1.2, 0.05))
+    obstacles = (Obstacle(name="post", shape=Cylinder(radius=0.04, length=0.8),
+                          pose=make_transform((0.6, -0.3, 0.8))),
+                 Obstacle(name="ball", shape=Sphere(radius=0.08), pose=make_transform((0.55, 0.3, 0.9))),
+                 Obstacle(name="shelf", shape=Box(size=(0.4, 0.8, 0.03)), pose=make_transform((0.75, 0.0, 1.1))))
+    checker = CollisionChecker(fetch, table, obstacles)
+    rng = np.random.default_rng(11)
+    qs = uniform_configs(fetch, 800, seed=11)
+    qs = np.concatenate([qs, qs + rng.normal(0.0, 0.03, qs.shape)])
+    assert checker.world.use_inner_balls
+    with_balls = checker.is_valid_batch(qs)
+    checker.world.use_inner_balls = False
+    coal_only = checker.is_valid_batch(qs)
+    checker.world.use_inner_balls = True
+    assert np.array_equal(with_balls, coal_only)
+    assert 100 < with_balls.sum() < len(qs) - 100
+
+
+def test_inner_balls_reject_bad_arguments(fetch_world) -> None:
+    world, _ = fetch_world
+    with pytest.raises(InvalidArgumentError, match="where"):
+        world.inner_balls(7, 0)
+    with pytest.raises(IndexOutOfRangeError, match="index"):
+        world.inner_balls(_lazyprm.ROBOT, 10_000)
+    with pytest.raises(IndexOutOfRangeError, match="index"):
+        world.decided_on_hull(_lazyprm.ENV, 0)  # no environment geometry

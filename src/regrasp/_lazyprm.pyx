@@ -33,6 +33,7 @@ cdef extern from "_core/world.hpp" namespace "regrasp" nogil:
         World(const World& other)
         long long checks
         cbool use_covers
+        cbool use_inner
         vector[char] finger
         vector[char] robot_env_skip
         double gripper
@@ -52,6 +53,7 @@ cdef extern from "_core/world.hpp" namespace "regrasp" nogil:
         int group_size(int where)
         int cover_nodes(int where, int idx, double* out, int max_nodes) except +
         cbool decided_on_hull(int where, int idx) except +
+        int inner_balls_of(int where, int idx, double* out, int max_balls) except +
         void finalize()
         void compute_reach()
         void body_poses(const double* q, double* out)
@@ -234,6 +236,17 @@ cdef class CollisionWorld:
         cdef int c_index = _index(index, "index", self.w.group_size(c_where))
         return bool(self.w.decided_on_hull(c_where, c_index))
 
+    def inner_balls(self, where, index):
+        """The balls inside a mesh decided on its hull (`where` 0 robot, 1 environment,
+        2 object) as an (n, 4) array: centre (geometry frame) and radius. One that reaches
+        another solid proves a contact without GJK; (0, 4) for every other shape."""
+        cdef int c_where = _integer(where, "where", ROBOT, OBJECT)
+        cdef int c_index = _index(index, "index", self.w.group_size(c_where))
+        cdef int n = self.w.inner_balls_of(c_where, c_index, NULL, 0)
+        cdef cnp.ndarray out = np.zeros((max(n, 1), 4), dtype=np.float64)
+        self.w.inner_balls_of(c_where, c_index, <double*>out.data, n)
+        return out[:n]
+
     def set_finger(self, geom, bint is_finger):
         """Mark a robot geometry as a finger: it may touch the object when that is allowed."""
         cdef int g = _index(geom, "geom", <int>self.w.finger.size())
@@ -287,6 +300,14 @@ cdef class CollisionWorld:
             return self.w.use_covers
         def __set__(self, bint v):
             self.w.use_covers = v
+
+    property use_inner_balls:
+        """Whether a pair's inner balls are tested before Coal (they only ever spare Coal a
+        pair in contact: the verdicts are the same either way)."""
+        def __get__(self):
+            return self.w.use_inner
+        def __set__(self, bint v):
+            self.w.use_inner = v
 
     property checks:
         """State checks performed so far."""

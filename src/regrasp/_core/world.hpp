@@ -15,6 +15,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <memory>
 #include <stdexcept>
@@ -133,6 +134,9 @@ struct Geom {
   // A mesh that is the whole surface of its hull (closed, convex, wound outward): the solid
   // it bounds is its hull, so a contact with the hull is a contact with the mesh's solid.
   bool hull_is_solid = false;
+  // Balls (centre in the geometry's frame, radius) inside such a mesh's solid: one that
+  // reaches another solid proves a contact without GJK. Empty for every other shape.
+  std::vector<Eigen::Vector4d> inner;
 };
 
 // Separating-axis test of two oriented boxes (centre, axes as columns, half extents).
@@ -239,6 +243,66 @@ inline bool mesh_bounds_its_hull(const coal::BVHModelBase& mesh, double tol = 1e
   return true;
 }
 
+// Up to kMaxInner balls inside a mesh that bounds its hull, largest first: centres on a
+// grid over its box, each ball as large as the nearest triangle plane allows (every
+// triangle of such a mesh lies on a supporting plane, wound outward, so the solid is the
+// intersection of those half-spaces). A ball whose centre lies within half the radius of
+// one already kept adds little and is skipped.
+inline std::vector<Eigen::Vector4d> inner_balls(const coal::BVHModelBase& mesh, const Vec3& lo, const Vec3& hi) {
+  constexpr int kGrid = 7, kMaxInner = 8;
+  constexpr double kMinRadius = 0.005;  // m: a smaller ball proves few contacts
+  const auto& v = *mesh.vertices;
+  const auto& tris = *mesh.tri_indices;
+  std::vector<Eigen::Vector4d> planes;  // outward unit normal, level
+  for (unsigned t = 0; t < mesh.num_tris; ++t) {
+    const Vec3 n = (v[tris[t][1]] - v[tris[t][0]]).cross(v[tris[t][2]] - v[tris[t][0]]);
+    if (n.norm() < 1e-18) continue;
+    const Vec3 u = n.normalized();
+    planes.emplace_back(u(0), u(1), u(2), u.dot(v[tris[t][0]]));
+  }
+  std::vector<Eigen::Vector4d> candidates;
+  for (int i = 0; i < kGrid; ++i)
+    for (int j = 0; j < kGrid; ++j)
+      for (int k = 0; k < kGrid; ++k) {
+        const Vec3 f((i + 0.5) / kGrid, (j + 0.5) / kGrid, (k + 0.5) / kGrid);
+        const Vec3 c = lo.array() + f.array() * (hi - lo).array();
+        double r = std::numeric_limits<double>::infinity();
+        for (const auto& pl : planes) r = std::min(r, pl(3) - pl.head<3>().dot(c));
+        if (r >= kMinRadius) candidates.emplace_back(c(0), c(1), c(2), r - 1e-6);  // held back from rounding
+      }
+  std::stable_sort(candidates.begin(), candidates.end(),
+                   [](const Eigen::Vector4d& x, const Eigen::Vector4d& y) { return x(3) > y(3); });
+  std::vector<Eigen::Vector4d> kept;
+  for (const auto& c : candidates) {
+    bool novel = true;
+    for (const auto& k : kept) novel &= (c.head<3>() - k.head<3>()).norm() >= 0.5 * k(3);
+    if (novel) kept.push_back(c);
+    if ((int)kept.size() == kMaxInner) break;
+  }
+  return kept;
+}
+
+// Distance from a point (in the primitive's frame) to a box, cylinder (axis z) or sphere:
+// 0 inside. Negative: not a primitive.
+inline double primitive_distance(const coal::CollisionGeometry& shape, const Vec3& p) {
+  switch (shape.getNodeType()) {
+    case coal::GEOM_BOX: {
+      const Vec3& h = static_cast<const coal::Box&>(shape).halfSide;
+      return (p.cwiseAbs() - h).cwiseMax(0.0).norm();
+    }
+    case coal::GEOM_CYLINDER: {
+      const auto& cyl = static_cast<const coal::Cylinder&>(shape);
+      const double dr = std::max(0.0, std::hypot(p(0), p(1)) - cyl.radius);
+      const double dz = std::max(0.0, std::abs(p(2)) - cyl.halfLength);
+      return std::hypot(dr, dz);
+    }
+    case coal::GEOM_SPHERE:
+      return std::max(0.0, p.norm() - static_cast<const coal::Sphere&>(shape).radius);
+    default:
+      return -1.0;
+  }
+}
+
 inline void finish_geom(Geom& g, bool with_cover) {
   g.shape->computeLocalAABB();
   const coal::AABB& box = g.shape->aabb_local;
@@ -251,6 +315,7 @@ inline void finish_geom(Geom& g, bool with_cover) {
   if (bvh != nullptr && bvh->convex) {
     g.hull = bvh->convex;
     g.hull_is_solid = mesh_bounds_its_hull(*bvh);
+    if (g.hull_is_solid) g.inner = inner_balls(*bvh, box.min_, box.max_);
   }
   if (with_cover) g.cover = make_cover(g);
 }
@@ -327,6 +392,7 @@ class World {
   double gripper = 0.0;    // finger-joint value
   long long checks = 0;    // state checks performed
   bool use_covers = true;  // the sphere covers' test before Coal's (off: Coal alone, the same verdicts)
+  bool use_inner = true;   // inner balls' contact proof before Coal's (off: Coal alone, the same verdicts)
 
 
   // ---- plain-pointer facade for the Cython boundary (4x4 matrices row-major)
@@ -403,6 +469,16 @@ class World {
       row[4] = s.left, row[5] = s.right;
     }
     return n;
+  }
+  // The inner balls of geometry `idx` of group `where` as rows (centre x y z, radius) in
+  // the geometry's frame; returns their count and writes at most `max_balls` rows.
+  int inner_balls_of(int where, int idx, double* out, int max_balls) const {
+    const std::vector<Geom>& group = where == 0 ? robot : (where == 1 ? env : object);
+    if (idx < 0 || idx >= (int)group.size()) throw std::out_of_range("geometry index out of range");
+    const auto& balls = group[idx].inner;
+    for (int k = 0; k < std::min((int)balls.size(), max_balls); ++k)
+      for (int i = 0; i < 4; ++i) out[4 * k + i] = balls[k](i);
+    return (int)balls.size();
   }
   // Whether geometry `idx` of group `where` is decided on its hull (a closed convex mesh).
   bool decided_on_hull(int where, int idx) const {
@@ -563,6 +639,7 @@ class World {
   // Shape g as tested against a pair's witness: its triangle `tri` when g is a mesh (null
   // when it has none), the shape itself otherwise.
   static const coal::CollisionGeometry* witness_part(const Geom& g, int tri, coal::TriangleP& store) {
+    if (g.hull_is_solid) return g.hull.get();  // its solid, whole
     const auto* bvh = dynamic_cast<const coal::BVHModelBase*>(g.shape.get());
     if (bvh == nullptr) return g.shape.get();
     if (tri < 0 || tri >= (int)bvh->num_tris) return nullptr;
@@ -576,11 +653,41 @@ class World {
   // bounds its hull.
   static bool solid_is_hull(const Geom& g) { return g.hull ? g.hull_is_solid : is_primitive(*g.shape); }
 
+  // Whether an inner ball of one shape reaches the other's solid (closer than `margin`): a
+  // contact, proven without GJK. Only for a mesh decided on its hull against a primitive
+  // or another such mesh; false (not proven) otherwise.
+  static bool inner_touch(const Geom& a, const Tf& ta, const Geom& b, const Tf& tb, double margin) {
+    const Geom* x = &a;
+    const Geom* y = &b;
+    const Tf* tx = &ta;
+    const Tf* ty = &tb;
+    if (x->inner.empty()) {
+      std::swap(x, y);
+      std::swap(tx, ty);
+    }
+    if (x->inner.empty()) return false;
+    const Mat3 R = ty->R.transpose() * tx->R;  // x's frame into y's
+    const Vec3 t = ty->R.transpose() * (tx->p - ty->p);
+    if (!y->inner.empty()) {
+      for (const auto& bx : x->inner) {
+        const Vec3 c = R * bx.head<3>() + t;
+        for (const auto& by : y->inner)
+          if ((c - by.head<3>()).norm() < bx(3) + by(3) + margin) return true;
+      }
+      return false;
+    }
+    if (!is_primitive(*y->shape)) return false;
+    for (const auto& bx : x->inner)
+      if (primitive_distance(*y->shape, R * bx.head<3>() + t) < bx(3) + margin) return true;
+    return false;
+  }
+
   bool exact(const Geom& a, const Tf& ta, const Geom& b, const Tf& tb, double margin = 0.0,
              PairMemo* start = nullptr) const {
     const Vec3 grown = a.h_local.array() + margin;
     if (!obb_overlap(ta.R * a.c_local + ta.p, ta.R, grown, tb.R * b.c_local + tb.p, tb.R, b.h_local)) return false;
     if (use_covers && covers_apart(a, ta, b, tb, margin + kGjkTolerance)) return false;
+    if (use_inner && inner_touch(a, ta, b, tb, margin)) return true;
     coal::CollisionRequest req;
     req.enable_contact = false;
     req.security_margin = margin;
@@ -613,7 +720,10 @@ class World {
       res.clear();
       req.gjk_initial_guess = coal::GJKInitialGuess::DefaultGuess;
     }
-    const bool hit = coal::collide(a.shape.get(), t1, b.shape.get(), t2, req, res) > 0;
+    // A mesh decided on its hull meets the other mesh's triangles as the solid it bounds.
+    const coal::CollisionGeometry* sa = a.hull_is_solid ? a.hull.get() : a.shape.get();
+    const coal::CollisionGeometry* sb = b.hull_is_solid ? b.hull.get() : b.shape.get();
+    const bool hit = coal::collide(sa, t1, sb, t2, req, res) > 0;
     if (hit && start != nullptr && res.numContacts() > 0) {
       start->tri_a = res.getContact(0).b1;
       start->tri_b = res.getContact(0).b2;
