@@ -197,3 +197,19 @@ def test_inner_balls_reject_bad_arguments(fetch_world) -> None:
         world.inner_balls(_lazyprm.ROBOT, 10_000)
     with pytest.raises(IndexOutOfRangeError, match="index"):
         world.decided_on_hull(_lazyprm.ENV, 0)  # no environment geometry
+
+
+def test_a_non_convex_mesh_wholly_inside_a_convex_one_is_a_contact(fetch_world) -> None:
+    """The L's triangles cross no triangle of the cube around it, but lie in the cube's
+    solid: a decided mesh meets another mesh's triangles as the solid it bounds."""
+    world, q = fetch_world
+    w = world.clone()
+    T = np.eye(4)
+    T[:3, 3] = [2.0, 0.0, 0.5]
+    w.add_geometry(_lazyprm.ENV, 0, T, _lazyprm.MESH, vertices=CUBE_VERTICES * 0.3, triangles=CUBE_TRIANGLES)
+    vertices, triangles = _l_prism()
+    w.add_geometry(_lazyprm.OBJECT, 0, np.eye(4), _lazyprm.MESH, vertices=vertices * 0.05 + 0.1, triangles=triangles)
+    w.set_object_static(T)
+    assert w.decided_on_hull(_lazyprm.ENV, 0) and not w.decided_on_hull(_lazyprm.OBJECT, 0)
+    assert not w.is_valid(q)
+    assert [c[0] for c in w.contacts(q)] == ["object-env"]
