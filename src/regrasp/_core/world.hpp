@@ -12,8 +12,11 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
+#include <map>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -128,6 +131,12 @@ struct Geom {
   double radius = 0.0;          // bounding-sphere radius about the geometry frame's origin
   std::shared_ptr<coal::CollisionGeometry> hull;  // convex hull of a mesh (contains it), or null
   std::shared_ptr<const SphereTree> cover;        // balls over the shape's hull (spheres.hpp), or null
+  // A mesh that is the whole surface of its hull (closed, convex, wound outward): the solid
+  // it bounds is its hull, so a contact with the hull is a contact with the mesh's solid.
+  bool hull_is_solid = false;
+  // Balls (centre in the geometry's frame, radius) inside such a mesh's solid: one that
+  // reaches another solid proves a contact without GJK. Empty for every other shape.
+  std::vector<Eigen::Vector4d> inner;
 };
 
 // Separating-axis test of two oriented boxes (centre, axes as columns, half extents).
@@ -189,6 +198,111 @@ inline std::shared_ptr<const SphereTree> make_cover(const Geom& g) {
   return CoverBuilder::build(pts);
 }
 
+// Whether a mesh's triangles cover its convex hull's whole boundary, so that the solid the
+// mesh bounds is that hull. Two tests, both exact up to `tol` (m):
+//  - every triangle lies on a supporting plane of its vertex set, its normal outward (no
+//    vertex beyond the triangle's own plane): the surface lies in the hull's boundary;
+//  - every directed edge is matched by its reverse (vertices welded by position): the
+//    surface is closed and consistently wound.
+// A closed, outward-wound surface inside a convex body's boundary covers all of it. Any
+// mesh that fails (a dent, a hole, an inward or inconsistent winding) keeps its BVH test.
+inline bool mesh_bounds_its_hull(const coal::BVHModelBase& mesh, double tol = 1e-6) {
+  if (!mesh.convex || mesh.num_tris == 0) return false;
+  const auto& v = *mesh.vertices;
+  const auto& tris = *mesh.tri_indices;
+  const auto& hull = *mesh.convex;
+  const std::vector<coal::Vec3s>& hp = *hull.points;
+  const unsigned nh = hull.num_points;
+  // weld: the first vertex at each position (to 1 nm) stands for the others
+  std::map<std::array<long long, 3>, int> first_at;
+  std::vector<int> weld(v.size());
+  for (size_t i = 0; i < v.size(); ++i) {
+    const std::array<long long, 3> key{std::llround(v[i](0) * 1e9), std::llround(v[i](1) * 1e9),
+                                       std::llround(v[i](2) * 1e9)};
+    weld[i] = first_at.emplace(key, (int)i).first->second;
+  }
+  std::map<std::pair<int, int>, int> edge_balance;  // (i, j) with i < j: +1 per i->j, -1 per j->i
+  for (unsigned t = 0; t < mesh.num_tris; ++t) {
+    const int a = weld[tris[t][0]], b = weld[tris[t][1]], c = weld[tris[t][2]];
+    const int ring[3] = {a, b, c};
+    for (int k = 0; k < 3; ++k) {
+      const int i = ring[k], j = ring[(k + 1) % 3];
+      if (i == j) continue;
+      edge_balance[{std::min(i, j), std::max(i, j)}] += i < j ? 1 : -1;
+    }
+    const Vec3 n = (v[b] - v[a]).cross(v[c] - v[a]);
+    const double len = n.norm();
+    if (len < 1e-18) continue;  // a sliver spans no plane: its edges still count
+    const Vec3 u = n / len;
+    const double level = u.dot((v[a] + v[b] + v[c]) / 3.0);
+    for (unsigned h = 0; h < nh; ++h)
+      if (u.dot(hp[h]) > level + tol) return false;
+  }
+  for (const auto& e : edge_balance)
+    if (e.second != 0) return false;
+  return true;
+}
+
+// Up to kMaxInner balls inside a mesh that bounds its hull, largest first: centres on a
+// grid over its box, each ball as large as the nearest triangle plane allows (every
+// triangle of such a mesh lies on a supporting plane, wound outward, so the solid is the
+// intersection of those half-spaces). A ball whose centre lies within half the radius of
+// one already kept adds little and is skipped.
+inline std::vector<Eigen::Vector4d> inner_balls(const coal::BVHModelBase& mesh, const Vec3& lo, const Vec3& hi) {
+  constexpr int kGrid = 7, kMaxInner = 8;
+  constexpr double kMinRadius = 0.005;  // m: a smaller ball proves few contacts
+  const auto& v = *mesh.vertices;
+  const auto& tris = *mesh.tri_indices;
+  std::vector<Eigen::Vector4d> planes;  // outward unit normal, level
+  for (unsigned t = 0; t < mesh.num_tris; ++t) {
+    const Vec3 n = (v[tris[t][1]] - v[tris[t][0]]).cross(v[tris[t][2]] - v[tris[t][0]]);
+    if (n.norm() < 1e-18) continue;
+    const Vec3 u = n.normalized();
+    planes.emplace_back(u(0), u(1), u(2), u.dot(v[tris[t][0]]));
+  }
+  std::vector<Eigen::Vector4d> candidates;
+  for (int i = 0; i < kGrid; ++i)
+    for (int j = 0; j < kGrid; ++j)
+      for (int k = 0; k < kGrid; ++k) {
+        const Vec3 f((i + 0.5) / kGrid, (j + 0.5) / kGrid, (k + 0.5) / kGrid);
+        const Vec3 c = lo.array() + f.array() * (hi - lo).array();
+        double r = std::numeric_limits<double>::infinity();
+        for (const auto& pl : planes) r = std::min(r, pl(3) - pl.head<3>().dot(c));
+        if (r >= kMinRadius) candidates.emplace_back(c(0), c(1), c(2), r - 1e-6);  // held back from rounding
+      }
+  std::stable_sort(candidates.begin(), candidates.end(),
+                   [](const Eigen::Vector4d& x, const Eigen::Vector4d& y) { return x(3) > y(3); });
+  std::vector<Eigen::Vector4d> kept;
+  for (const auto& c : candidates) {
+    bool novel = true;
+    for (const auto& k : kept) novel &= (c.head<3>() - k.head<3>()).norm() >= 0.5 * k(3);
+    if (novel) kept.push_back(c);
+    if ((int)kept.size() == kMaxInner) break;
+  }
+  return kept;
+}
+
+// Distance from a point (in the primitive's frame) to a box, cylinder (axis z) or sphere:
+// 0 inside. Negative: not a primitive.
+inline double primitive_distance(const coal::CollisionGeometry& shape, const Vec3& p) {
+  switch (shape.getNodeType()) {
+    case coal::GEOM_BOX: {
+      const Vec3& h = static_cast<const coal::Box&>(shape).halfSide;
+      return (p.cwiseAbs() - h).cwiseMax(0.0).norm();
+    }
+    case coal::GEOM_CYLINDER: {
+      const auto& cyl = static_cast<const coal::Cylinder&>(shape);
+      const double dr = std::max(0.0, std::hypot(p(0), p(1)) - cyl.radius);
+      const double dz = std::max(0.0, std::abs(p(2)) - cyl.halfLength);
+      return std::hypot(dr, dz);
+    }
+    case coal::GEOM_SPHERE:
+      return std::max(0.0, p.norm() - static_cast<const coal::Sphere&>(shape).radius);
+    default:
+      return -1.0;
+  }
+}
+
 inline void finish_geom(Geom& g, bool with_cover) {
   g.shape->computeLocalAABB();
   const coal::AABB& box = g.shape->aabb_local;
@@ -198,7 +312,11 @@ inline void finish_geom(Geom& g, bool with_cover) {
   Vec3 far = g.c_local.cwiseAbs() + g.h_local;
   g.radius = far.norm();
   auto* bvh = dynamic_cast<coal::BVHModelBase*>(g.shape.get());
-  if (bvh != nullptr && bvh->convex) g.hull = bvh->convex;
+  if (bvh != nullptr && bvh->convex) {
+    g.hull = bvh->convex;
+    g.hull_is_solid = mesh_bounds_its_hull(*bvh);
+    if (g.hull_is_solid) g.inner = inner_balls(*bvh, box.min_, box.max_);
+  }
   if (with_cover) g.cover = make_cover(g);
 }
 
@@ -274,6 +392,7 @@ class World {
   double gripper = 0.0;    // finger-joint value
   long long checks = 0;    // state checks performed
   bool use_covers = true;  // the sphere covers' test before Coal's (off: Coal alone, the same verdicts)
+  bool use_inner = true;   // inner balls' contact proof before Coal's (off: Coal alone, the same verdicts)
 
 
   // ---- plain-pointer facade for the Cython boundary (4x4 matrices row-major)
@@ -350,6 +469,22 @@ class World {
       row[4] = s.left, row[5] = s.right;
     }
     return n;
+  }
+  // The inner balls of geometry `idx` of group `where` as rows (centre x y z, radius) in
+  // the geometry's frame; returns their count and writes at most `max_balls` rows.
+  int inner_balls_of(int where, int idx, double* out, int max_balls) const {
+    const std::vector<Geom>& group = where == 0 ? robot : (where == 1 ? env : object);
+    if (idx < 0 || idx >= (int)group.size()) throw std::out_of_range("geometry index out of range");
+    const auto& balls = group[idx].inner;
+    for (int k = 0; k < std::min((int)balls.size(), max_balls); ++k)
+      for (int i = 0; i < 4; ++i) out[4 * k + i] = balls[k](i);
+    return (int)balls.size();
+  }
+  // Whether geometry `idx` of group `where` is decided on its hull (a closed convex mesh).
+  bool decided_on_hull(int where, int idx) const {
+    const std::vector<Geom>& group = where == 0 ? robot : (where == 1 ? env : object);
+    if (idx < 0 || idx >= (int)group.size()) throw std::out_of_range("geometry index out of range");
+    return group[idx].hull_is_solid;
   }
   void add_self_pair(int a, int b) {
     if (a < 0 || b < 0 || a >= (int)robot.size() || b >= (int)robot.size()) throw std::out_of_range("self pair index");
@@ -504,6 +639,7 @@ class World {
   // Shape g as tested against a pair's witness: its triangle `tri` when g is a mesh (null
   // when it has none), the shape itself otherwise.
   static const coal::CollisionGeometry* witness_part(const Geom& g, int tri, coal::TriangleP& store) {
+    if (g.hull_is_solid) return g.hull.get();  // its solid, whole
     const auto* bvh = dynamic_cast<const coal::BVHModelBase*>(g.shape.get());
     if (bvh == nullptr) return g.shape.get();
     if (tri < 0 || tri >= (int)bvh->num_tris) return nullptr;
@@ -513,11 +649,45 @@ class World {
     return &store;
   }
 
+  // Whether the convex shape tested for g is g's whole solid: a primitive, or a mesh that
+  // bounds its hull.
+  static bool solid_is_hull(const Geom& g) { return g.hull ? g.hull_is_solid : is_primitive(*g.shape); }
+
+  // Whether an inner ball of one shape reaches the other's solid (closer than `margin`): a
+  // contact, proven without GJK. Only for a mesh decided on its hull against a primitive
+  // or another such mesh; false (not proven) otherwise.
+  static bool inner_touch(const Geom& a, const Tf& ta, const Geom& b, const Tf& tb, double margin) {
+    const Geom* x = &a;
+    const Geom* y = &b;
+    const Tf* tx = &ta;
+    const Tf* ty = &tb;
+    if (x->inner.empty()) {
+      std::swap(x, y);
+      std::swap(tx, ty);
+    }
+    if (x->inner.empty()) return false;
+    const Mat3 R = ty->R.transpose() * tx->R;  // x's frame into y's
+    const Vec3 t = ty->R.transpose() * (tx->p - ty->p);
+    if (!y->inner.empty()) {
+      for (const auto& bx : x->inner) {
+        const Vec3 c = R * bx.head<3>() + t;
+        for (const auto& by : y->inner)
+          if ((c - by.head<3>()).norm() < bx(3) + by(3) + margin) return true;
+      }
+      return false;
+    }
+    if (!is_primitive(*y->shape)) return false;
+    for (const auto& bx : x->inner)
+      if (primitive_distance(*y->shape, R * bx.head<3>() + t) < bx(3) + margin) return true;
+    return false;
+  }
+
   bool exact(const Geom& a, const Tf& ta, const Geom& b, const Tf& tb, double margin = 0.0,
              PairMemo* start = nullptr) const {
     const Vec3 grown = a.h_local.array() + margin;
     if (!obb_overlap(ta.R * a.c_local + ta.p, ta.R, grown, tb.R * b.c_local + tb.p, tb.R, b.h_local)) return false;
     if (use_covers && covers_apart(a, ta, b, tb, margin + kGjkTolerance)) return false;
+    if (use_inner && inner_touch(a, ta, b, tb, margin)) return true;
     coal::CollisionRequest req;
     req.enable_contact = false;
     req.security_margin = margin;
@@ -545,10 +715,15 @@ class World {
         start->hint = res.cached_support_func_guess;
       }
       if (!touch) return false;
+      // Hulls that are the shapes' solids (or a primitive, its own) have decided it.
+      if (solid_is_hull(a) && solid_is_hull(b)) return true;
       res.clear();
       req.gjk_initial_guess = coal::GJKInitialGuess::DefaultGuess;
     }
-    const bool hit = coal::collide(a.shape.get(), t1, b.shape.get(), t2, req, res) > 0;
+    // A mesh decided on its hull meets the other mesh's triangles as the solid it bounds.
+    const coal::CollisionGeometry* sa = a.hull_is_solid ? a.hull.get() : a.shape.get();
+    const coal::CollisionGeometry* sb = b.hull_is_solid ? b.hull.get() : b.shape.get();
+    const bool hit = coal::collide(sa, t1, sb, t2, req, res) > 0;
     if (hit && start != nullptr && res.numContacts() > 0) {
       start->tri_a = res.getContact(0).b1;
       start->tri_b = res.getContact(0).b2;
