@@ -10,13 +10,11 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
-from conftest import uniform_configs
 from regrasp import _lazyprm
 from regrasp.collision import CollisionChecker
 from regrasp.errors import IndexOutOfRangeError, InvalidArgumentError
-from regrasp.geometry import make_transform
 from regrasp.robots import RobotModel
-from regrasp.specs import Box, Cylinder, Obstacle, Sphere, TableSpec
+from test_sphere_cover import _near_contact_states, primitives_scene, verdicts_on_and_off
 
 # A unit cube's corners and its 12 triangles, wound outward.
 CUBE_VERTICES = np.array([[x, y, z] for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)])
@@ -171,20 +169,9 @@ def test_inner_balls_lie_inside_the_solid(fetch: RobotModel, fetch_world) -> Non
 def test_inner_balls_never_change_a_verdict(fetch: RobotModel) -> None:
     """States near contact with boxes, a cylinder and a sphere: the same verdicts with the
     inner balls' contact proof and with Coal alone, and both kinds occur."""
-    table = TableSpec(pose=make_transform((0.8, 0.0, 0.37)), size=(0.8, 1.2, 0.05))
-    obstacles = (Obstacle(name="post", shape=Cylinder(radius=0.04, length=0.8),
-                          pose=make_transform((0.6, -0.3, 0.8))),
-                 Obstacle(name="ball", shape=Sphere(radius=0.08), pose=make_transform((0.55, 0.3, 0.9))),
-                 Obstacle(name="shelf", shape=Box(size=(0.4, 0.8, 0.03)), pose=make_transform((0.75, 0.0, 1.1))))
-    checker = CollisionChecker(fetch, table, obstacles)
-    rng = np.random.default_rng(11)
-    qs = uniform_configs(fetch, 800, seed=11)
-    qs = np.concatenate([qs, qs + rng.normal(0.0, 0.03, qs.shape)])
-    assert checker.world.use_inner_balls
-    with_balls = checker.is_valid_batch(qs)
-    checker.world.use_inner_balls = False
-    coal_only = checker.is_valid_batch(qs)
-    checker.world.use_inner_balls = True
+    checker = CollisionChecker(fetch, *primitives_scene())
+    qs = _near_contact_states(fetch, 800, seed=11)
+    with_balls, coal_only = verdicts_on_and_off(checker, "use_inner_balls", qs)
     assert np.array_equal(with_balls, coal_only)
     assert 100 < with_balls.sum() < len(qs) - 100
 

@@ -132,21 +132,35 @@ def _near_contact_states(robot: RobotModel, n: int, seed: int) -> np.ndarray:
     return np.concatenate([qs, qs + rng.normal(0.0, 0.03, qs.shape)])
 
 
-def test_covers_never_change_a_verdict(fetch: RobotModel) -> None:
-    """States the covered world calls free are free to the brute-force Coal reference, and
-    the world says the same with and without its covers."""
+def primitives_scene() -> tuple[TableSpec, tuple[Obstacle, ...]]:
+    """A table, a post, a ball and a shelf in the Fetch's reach: one of each primitive."""
     table = TableSpec(pose=make_transform((0.8, 0.0, 0.37)), size=(0.8, 1.2, 0.05))
     obstacles = (Obstacle(name="post", shape=Cylinder(radius=0.04, length=0.8),
                           pose=make_transform((0.6, -0.3, 0.8))),
                  Obstacle(name="ball", shape=Sphere(radius=0.08), pose=make_transform((0.55, 0.3, 0.9))),
                  Obstacle(name="shelf", shape=Box(size=(0.4, 0.8, 0.03)), pose=make_transform((0.75, 0.0, 1.1))))
+    return table, obstacles
+
+
+def verdicts_on_and_off(checker: CollisionChecker, switch: str, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The batch verdicts with the world's shortcut `switch` on (its default) and off."""
+    assert getattr(checker.world, switch)
+    on = checker.is_valid_batch(qs)
+    setattr(checker.world, switch, False)
+    try:
+        off = checker.is_valid_batch(qs)
+    finally:
+        setattr(checker.world, switch, True)
+    return on, off
+
+
+def test_covers_never_change_a_verdict(fetch: RobotModel) -> None:
+    """States the covered world calls free are free to the brute-force Coal reference, and
+    the world says the same with and without its covers."""
+    table, obstacles = primitives_scene()
     checker = CollisionChecker(fetch, table, obstacles)
     qs = _near_contact_states(fetch, 600, seed=5)
-    assert checker.world.use_sphere_covers
-    with_covers = checker.is_valid_batch(qs)
-    checker.world.use_sphere_covers = False
-    coal_only = checker.is_valid_batch(qs)
-    checker.world.use_sphere_covers = True
+    with_covers, coal_only = verdicts_on_and_off(checker, "use_sphere_covers", qs)
     assert np.array_equal(with_covers, coal_only)
     reference = ReferenceChecker(fetch, table, obstacles)
     free = np.flatnonzero(with_covers)
