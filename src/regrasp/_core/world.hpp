@@ -636,8 +636,9 @@ class World {
   // With `margin` > 0, shapes closer than `margin` count as touching. A yes/no answer
   // needs no contact point or penetration depth (no EPA), and GJK may stop at the first
   // plane that separates the shapes by more than the margin.
-  // Shape g as tested against a pair's witness: its triangle `tri` when g is a mesh (null
-  // when it has none), the shape itself otherwise.
+  // Shape g as tested against a pair's witness: its hull when g is decided on it, its
+  // triangle `tri` when g is any other mesh (null when it has none), the shape itself
+  // otherwise.
   static const coal::CollisionGeometry* witness_part(const Geom& g, int tri, coal::TriangleP& store) {
     if (g.hull_is_solid) return g.hull.get();  // its solid, whole
     const auto* bvh = dynamic_cast<const coal::BVHModelBase*>(g.shape.get());
