@@ -216,12 +216,17 @@ cdef class CollisionWorld:
         n = <int>self.w.finger.size()
         self.w.add_self_pair(_index(a, "a", n), _index(b, "b", n))
 
+    cdef (int, int) _geometry(self, where, index) except *:
+        """`where` (0 robot, 1 environment, 2 object) and `index` checked against that group."""
+        cdef int c_where = _integer(where, "where", ROBOT, OBJECT)
+        return c_where, _index(index, "index", self.w.group_size(c_where))
+
     def sphere_cover(self, where, index):
         """The sphere cover of a geometry (`where` 0 robot, 1 environment, 2 object) as an
         (n, 6) array of tree nodes: centre (geometry frame), radius, left and right child
         rows (-1 at a leaf), row 0 the root; (0, 6) when the shape has none."""
-        cdef int c_where = _integer(where, "where", ROBOT, OBJECT)
-        cdef int c_index = _index(index, "index", self.w.group_size(c_where))
+        cdef int c_where, c_index
+        c_where, c_index = self._geometry(where, index)
         cdef int n = self.w.cover_nodes(c_where, c_index, NULL, 0)
         cdef cnp.ndarray out = np.zeros((max(n, 1), 6), dtype=np.float64)
         self.w.cover_nodes(c_where, c_index, <double*>out.data, n)
@@ -232,16 +237,16 @@ cdef class CollisionWorld:
         outward-wound surface of its convex hull, so that its contacts are decided on the hull
         (the solid it bounds) without its triangles' BVH; False for primitives and for any
         other mesh."""
-        cdef int c_where = _integer(where, "where", ROBOT, OBJECT)
-        cdef int c_index = _index(index, "index", self.w.group_size(c_where))
+        cdef int c_where, c_index
+        c_where, c_index = self._geometry(where, index)
         return bool(self.w.decided_on_hull(c_where, c_index))
 
     def inner_balls(self, where, index):
         """The balls inside a mesh decided on its hull (`where` 0 robot, 1 environment,
         2 object) as an (n, 4) array: centre (geometry frame) and radius. One that reaches
         another solid proves a contact without GJK; (0, 4) for every other shape."""
-        cdef int c_where = _integer(where, "where", ROBOT, OBJECT)
-        cdef int c_index = _index(index, "index", self.w.group_size(c_where))
+        cdef int c_where, c_index
+        c_where, c_index = self._geometry(where, index)
         cdef int n = self.w.inner_balls_of(c_where, c_index, NULL, 0)
         cdef cnp.ndarray out = np.zeros((max(n, 1), 4), dtype=np.float64)
         self.w.inner_balls_of(c_where, c_index, <double*>out.data, n)

@@ -198,6 +198,26 @@ inline std::shared_ptr<const SphereTree> make_cover(const Geom& g) {
   return CoverBuilder::build(pts);
 }
 
+// Each non-degenerate triangle's plane: unit normal (its winding's), level through the
+// triangle's centroid. A sliver spans no plane and has none.
+inline std::vector<Eigen::Vector4d> triangle_planes(const coal::BVHModelBase& mesh) {
+  const auto& v = *mesh.vertices;
+  const auto& tris = *mesh.tri_indices;
+  std::vector<Eigen::Vector4d> planes;
+  planes.reserve(mesh.num_tris);
+  for (unsigned t = 0; t < mesh.num_tris; ++t) {
+    const Vec3& a = v[tris[t][0]];
+    const Vec3& b = v[tris[t][1]];
+    const Vec3& c = v[tris[t][2]];
+    const Vec3 n = (b - a).cross(c - a);
+    const double len = n.norm();
+    if (len < 1e-18) continue;
+    const Vec3 u = n / len;
+    planes.emplace_back(u(0), u(1), u(2), u.dot((a + b + c) / 3.0));
+  }
+  return planes;
+}
+
 // Whether a mesh's triangles cover its convex hull's whole boundary, so that the solid the
 // mesh bounds is that hull. Two tests, both exact up to `tol` (m):
 //  - every triangle lies on a supporting plane of its vertex set, its normal outward (no
@@ -206,13 +226,18 @@ inline std::shared_ptr<const SphereTree> make_cover(const Geom& g) {
 //    surface is closed and consistently wound.
 // A closed, outward-wound surface inside a convex body's boundary covers all of it. Any
 // mesh that fails (a dent, a hole, an inward or inconsistent winding) keeps its BVH test.
-inline bool mesh_bounds_its_hull(const coal::BVHModelBase& mesh, double tol = 1e-6) {
+// `planes` are the mesh's triangle_planes.
+inline bool mesh_bounds_its_hull(const coal::BVHModelBase& mesh, const std::vector<Eigen::Vector4d>& planes,
+                                 double tol = 1e-6) {
   if (!mesh.convex || mesh.num_tris == 0) return false;
   const auto& v = *mesh.vertices;
   const auto& tris = *mesh.tri_indices;
   const auto& hull = *mesh.convex;
   const std::vector<coal::Vec3s>& hp = *hull.points;
   const unsigned nh = hull.num_points;
+  for (const auto& pl : planes)  // first: a dented mesh fails here, mostly at once
+    for (unsigned h = 0; h < nh; ++h)
+      if (pl.head<3>().dot(hp[h]) > pl(3) + tol) return false;
   // weld: the first vertex at each position (to 1 nm) stands for the others
   std::map<std::array<long long, 3>, int> first_at;
   std::vector<int> weld(v.size());
@@ -223,20 +248,12 @@ inline bool mesh_bounds_its_hull(const coal::BVHModelBase& mesh, double tol = 1e
   }
   std::map<std::pair<int, int>, int> edge_balance;  // (i, j) with i < j: +1 per i->j, -1 per j->i
   for (unsigned t = 0; t < mesh.num_tris; ++t) {
-    const int a = weld[tris[t][0]], b = weld[tris[t][1]], c = weld[tris[t][2]];
-    const int ring[3] = {a, b, c};
-    for (int k = 0; k < 3; ++k) {
+    const int ring[3] = {weld[tris[t][0]], weld[tris[t][1]], weld[tris[t][2]]};
+    for (int k = 0; k < 3; ++k) {  // a sliver's edges count too
       const int i = ring[k], j = ring[(k + 1) % 3];
       if (i == j) continue;
       edge_balance[{std::min(i, j), std::max(i, j)}] += i < j ? 1 : -1;
     }
-    const Vec3 n = (v[b] - v[a]).cross(v[c] - v[a]);
-    const double len = n.norm();
-    if (len < 1e-18) continue;  // a sliver spans no plane: its edges still count
-    const Vec3 u = n / len;
-    const double level = u.dot((v[a] + v[b] + v[c]) / 3.0);
-    for (unsigned h = 0; h < nh; ++h)
-      if (u.dot(hp[h]) > level + tol) return false;
   }
   for (const auto& e : edge_balance)
     if (e.second != 0) return false;
@@ -248,18 +265,11 @@ inline bool mesh_bounds_its_hull(const coal::BVHModelBase& mesh, double tol = 1e
 // triangle of such a mesh lies on a supporting plane, wound outward, so the solid is the
 // intersection of those half-spaces). A ball whose centre lies within half the radius of
 // one already kept adds little and is skipped.
-inline std::vector<Eigen::Vector4d> inner_balls(const coal::BVHModelBase& mesh, const Vec3& lo, const Vec3& hi) {
+// `planes` are its triangle_planes (all outward).
+inline std::vector<Eigen::Vector4d> inner_balls(const std::vector<Eigen::Vector4d>& planes, const Vec3& lo,
+                                                const Vec3& hi) {
   constexpr int kGrid = 7, kMaxInner = 8;
   constexpr double kMinRadius = 0.005;  // m: a smaller ball proves few contacts
-  const auto& v = *mesh.vertices;
-  const auto& tris = *mesh.tri_indices;
-  std::vector<Eigen::Vector4d> planes;  // outward unit normal, level
-  for (unsigned t = 0; t < mesh.num_tris; ++t) {
-    const Vec3 n = (v[tris[t][1]] - v[tris[t][0]]).cross(v[tris[t][2]] - v[tris[t][0]]);
-    if (n.norm() < 1e-18) continue;
-    const Vec3 u = n.normalized();
-    planes.emplace_back(u(0), u(1), u(2), u.dot(v[tris[t][0]]));
-  }
   std::vector<Eigen::Vector4d> candidates;
   for (int i = 0; i < kGrid; ++i)
     for (int j = 0; j < kGrid; ++j)
@@ -283,7 +293,7 @@ inline std::vector<Eigen::Vector4d> inner_balls(const coal::BVHModelBase& mesh, 
 }
 
 // Distance from a point (in the primitive's frame) to a box, cylinder (axis z) or sphere:
-// 0 inside. Negative: not a primitive.
+// 0 inside. Infinite for any other shape, so that it never proves a contact.
 inline double primitive_distance(const coal::CollisionGeometry& shape, const Vec3& p) {
   switch (shape.getNodeType()) {
     case coal::GEOM_BOX: {
@@ -299,7 +309,7 @@ inline double primitive_distance(const coal::CollisionGeometry& shape, const Vec
     case coal::GEOM_SPHERE:
       return std::max(0.0, p.norm() - static_cast<const coal::Sphere&>(shape).radius);
     default:
-      return -1.0;
+      return std::numeric_limits<double>::infinity();
   }
 }
 
@@ -314,8 +324,9 @@ inline void finish_geom(Geom& g, bool with_cover) {
   auto* bvh = dynamic_cast<coal::BVHModelBase*>(g.shape.get());
   if (bvh != nullptr && bvh->convex) {
     g.hull = bvh->convex;
-    g.hull_is_solid = mesh_bounds_its_hull(*bvh);
-    if (g.hull_is_solid) g.inner = inner_balls(*bvh, box.min_, box.max_);
+    const std::vector<Eigen::Vector4d> planes = triangle_planes(*bvh);
+    g.hull_is_solid = mesh_bounds_its_hull(*bvh, planes);
+    if (g.hull_is_solid) g.inner = inner_balls(planes, box.min_, box.max_);
   }
   if (with_cover) g.cover = make_cover(g);
 }
@@ -456,10 +467,13 @@ class World {
   // rows (centre x y z, radius, left, right) in the geometry's frame; returns the node
   // count (0: no cover) and writes at most `max_nodes` rows.
   int group_size(int where) const { return (int)(where == 0 ? robot.size() : (where == 1 ? env.size() : object.size())); }
-  int cover_nodes(int where, int idx, double* out, int max_nodes) const {
+  const Geom& geom_at(int where, int idx) const {
     const std::vector<Geom>& group = where == 0 ? robot : (where == 1 ? env : object);
     if (idx < 0 || idx >= (int)group.size()) throw std::out_of_range("geometry index out of range");
-    const auto& cover = group[idx].cover;
+    return group[idx];
+  }
+  int cover_nodes(int where, int idx, double* out, int max_nodes) const {
+    const auto& cover = geom_at(where, idx).cover;
     if (!cover) return 0;
     const int n = (int)cover->nodes.size();
     for (int k = 0; k < std::min(n, max_nodes); ++k) {
@@ -473,18 +487,14 @@ class World {
   // The inner balls of geometry `idx` of group `where` as rows (centre x y z, radius) in
   // the geometry's frame; returns their count and writes at most `max_balls` rows.
   int inner_balls_of(int where, int idx, double* out, int max_balls) const {
-    const std::vector<Geom>& group = where == 0 ? robot : (where == 1 ? env : object);
-    if (idx < 0 || idx >= (int)group.size()) throw std::out_of_range("geometry index out of range");
-    const auto& balls = group[idx].inner;
+    const auto& balls = geom_at(where, idx).inner;
     for (int k = 0; k < std::min((int)balls.size(), max_balls); ++k)
       for (int i = 0; i < 4; ++i) out[4 * k + i] = balls[k](i);
     return (int)balls.size();
   }
   // Whether geometry `idx` of group `where` is decided on its hull (a closed convex mesh).
   bool decided_on_hull(int where, int idx) const {
-    const std::vector<Geom>& group = where == 0 ? robot : (where == 1 ? env : object);
-    if (idx < 0 || idx >= (int)group.size()) throw std::out_of_range("geometry index out of range");
-    return group[idx].hull_is_solid;
+    return geom_at(where, idx).hull_is_solid;
   }
   void add_self_pair(int a, int b) {
     if (a < 0 || b < 0 || a >= (int)robot.size() || b >= (int)robot.size()) throw std::out_of_range("self pair index");
